@@ -1,0 +1,1 @@
+"""Classic odour-search controllers, the Fuzzy Levy Taxis teacher among them (issue 4)."""

@@ -1,0 +1,54 @@
+"""The ``odor-marl`` command line."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from dataclasses import replace
+from pathlib import Path
+
+from odor_marl.plume.config import NOISE_INTEGRATIONS, PlumeConfig
+
+
+def _plume(args: argparse.Namespace) -> int:
+    from odor_marl.plume.filament import FilamentPlume
+    from odor_marl.plume.render import save_animation, save_snapshot
+
+    config = replace(PlumeConfig(), noise_integration=args.noise)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "config.json").write_text(json.dumps({"seed": args.seed, "plume": config.to_dict()}, indent=2))
+    plume = FilamentPlume(config)
+    t0 = time.perf_counter()
+    plume.reset(seed=args.seed)
+    print(f"warm-up of {config.warmup_time:.0f} s of plume: {time.perf_counter() - t0:.2f} s wall")
+    png = save_snapshot(plume, out / "plume.png")
+    print(f"wrote {png} ({plume.n_live[0]} live puffs)")
+    if args.gif_seconds > 0:
+        gif = save_animation(plume, out / "plume.gif", seconds=args.gif_seconds)
+        print(f"wrote {gif} ({args.gif_seconds:.0f} s of plume)")
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="odor-marl", description=__doc__)
+    sub = parser.add_subparsers(dest="command", required=True)
+    p = sub.add_parser("plume", help="render a plume snapshot (PNG, like the paper's Figure 2) and a GIF")
+    p.add_argument("--out", default="results/plume", help="output folder (default: %(default)s)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument(
+        "--noise",
+        choices=NOISE_INTEGRATIONS,
+        default=PlumeConfig.noise_integration,
+        help="corner-noise integration (default: %(default)s)",
+    )
+    p.add_argument("--gif-seconds", type=float, default=30.0, help="length of the GIF, 0 for none")
+    p.set_defaults(func=_plume)
+    args = parser.parse_args(argv)
+    return args.func(args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,124 @@
+"""The filament-based plume (Farrell et al. 2002): wind field plus puffs, B worlds at once."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from odor_marl.plume import rng
+from odor_marl.plume.config import PlumeConfig, steps
+from odor_marl.plume.puffs import PuffSet
+from odor_marl.plume.wind import WindField
+
+_WIND, _RELEASE, _TRANSPORT = range(3)  # random streams
+
+
+def world_seeds(seed: int | Sequence[int], batch_size: int) -> np.ndarray:
+    """Seeds of the B worlds: ``seed`` gives seed, seed + 1, ...; a sequence gives one per world."""
+    if np.ndim(seed) == 0:
+        if isinstance(seed, bool) or not isinstance(seed, int | np.integer):
+            raise ValueError(f"seed must be an integer or a sequence of {batch_size} integers, got {seed!r}")
+        return int(seed) + np.arange(batch_size, dtype=np.int64)
+    seeds = np.asarray(seed)
+    if seeds.shape != (batch_size,) or not np.issubdtype(seeds.dtype, np.integer):
+        raise ValueError(f"seed must be an integer or a sequence of {batch_size} integers, got shape {seeds.shape}")
+    return seeds.astype(np.int64)
+
+
+class FilamentPlume:
+    """B independent filament plumes sharing one config (the ``PlumeModel`` protocol).
+
+    World b of a batch reset with seeds s gives bit-identical results to a batch of one reset with s[b].
+
+    Example:
+        >>> plume = FilamentPlume(PlumeConfig(), batch_size=4)
+        >>> plume.reset(seed=0)           # worlds get seeds 0, 1, 2, 3; warm-up included
+        >>> plume.advance(1.0)            # one robot step of plume time
+        >>> c = plume.concentration_at(np.zeros((4, 1, 2)) + (20.0, 0.0))  # (4, 1)
+    """
+
+    def __init__(self, config: PlumeConfig | None = None, batch_size: int = 1) -> None:
+        if isinstance(batch_size, bool) or not isinstance(batch_size, int | np.integer) or batch_size < 1:
+            raise ValueError(f"batch_size = {batch_size!r} must be an integer >= 1")
+        self.config = config if config is not None else PlumeConfig()
+        self.batch_size = int(batch_size)
+        self.wind = WindField(self.config)
+        self.puffs = PuffSet(self.config)
+        self.time = 0.0
+        self._step = 0
+        self._keys: np.ndarray | None = None
+
+    @property
+    def n_sources(self) -> int:
+        return self.config.n_sources
+
+    @property
+    def source_positions(self) -> np.ndarray:
+        """(K, 2) source positions (m)."""
+        return np.array(self.config.sources, dtype=float)
+
+    @property
+    def sensor_scale(self) -> float:
+        return self.config.sensor_scale
+
+    def reset(self, seed: int | Sequence[int]) -> None:
+        """Start every world afresh from its seed and run the warm-up (``warmup_time`` s)."""
+        seeds = world_seeds(seed, self.batch_size)
+        self._keys = rng.stream_keys(seeds, 3)
+        self.wind.reset(self._keys[:, _WIND])
+        self.puffs.resize(self.batch_size)
+        self.time = 0.0
+        self._step = 0
+        cfg = self.config
+        self._run(steps("warmup_time", cfg.warmup_time, "puff_dt", cfg.puff_dt), cfg.puff_dt)
+        self.time = 0.0
+
+    def advance(self, duration: float) -> None:
+        """Advance all worlds by ``duration`` s (a whole number of ``puff_dt``)."""
+        if self._keys is None:
+            raise RuntimeError("call reset(seed) before advance()")
+        self._run(steps("duration", duration, "puff_dt", self.config.puff_dt), self.config.puff_dt)
+
+    def _run(self, n_steps: int, dt: float) -> None:
+        wind_steps = round(dt / self.config.wind_dt)
+        keys = self._keys
+        for _ in range(n_steps):
+            self.wind.advance(wind_steps)
+            self.puffs.release(keys[:, _RELEASE], self._step, dt)
+            self.puffs.transport(keys[:, _TRANSPORT], self._step, dt, self.wind.velocity_at)
+            self._step += 1
+            self.time += dt
+
+    def wind_at(self, points: np.ndarray) -> np.ndarray:
+        """Wind (m/s) at ``points`` (B, Q, 2) -> (B, Q, 2)."""
+        points = _check_points(points, self.batch_size)
+        return self.wind.velocity_at(points[..., 0], points[..., 1])
+
+    def concentration_at(self, points: np.ndarray, per_source: bool = False) -> np.ndarray:
+        """Concentration (model units) at ``points`` (B, Q, 2) on z = 0 -> (B, Q), or (B, Q, K) per source."""
+        points = _check_points(points, self.batch_size)
+        return self.puffs.concentration_at(points[..., 0], points[..., 1], per_source)
+
+    def concentration_grid(self, xs: np.ndarray, ys: np.ndarray, world: int = 0) -> np.ndarray:
+        """Concentration (model units) of one world on the grid ys x xs -> (len(ys), len(xs))."""
+        return self.puffs.concentration_grid(world, np.asarray(xs, float), np.asarray(ys, float))
+
+    def wind_grid(self, world: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Interior wind nodes of one world: x (n_x,), y (n_y,), velocity (n_x, n_y, 2) in m/s."""
+        cfg = self.config
+        xs = np.linspace(cfg.x_min, cfg.x_max, cfg.wind_grid[0])
+        ys = np.linspace(cfg.y_min, cfg.y_max, cfg.wind_grid[1])
+        return xs, ys, np.moveaxis(self.wind.grid[:, world, 1:-1, 1:-1], 0, -1).copy()
+
+    @property
+    def n_live(self) -> np.ndarray:
+        """(B,) live puffs per world."""
+        return self.puffs.n_live
+
+
+def _check_points(points: np.ndarray, batch_size: int) -> np.ndarray:
+    points = np.asarray(points, dtype=float)
+    if points.ndim != 3 or points.shape[0] != batch_size or points.shape[2] != 2:
+        raise ValueError(f"points must have shape (B={batch_size}, Q, 2), got {points.shape}")
+    return points

@@ -1,0 +1,41 @@
+"""The small interface the env uses to query a plume, so any simulator or recorded data can stand in.
+
+A plume model holds B independent worlds (B = 1 is the plain case). Positions are (B, Q, 2) arrays in
+metres on the sensor plane; every world is advanced together.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+
+
+@runtime_checkable
+class PlumeModel(Protocol):
+    """What a plume must offer: reset, advance by dt, wind and concentration at points."""
+
+    batch_size: int
+    #: Sensor readings per unit of ``concentration_at`` (readings = sensor_scale * concentration).
+    sensor_scale: float
+
+    @property
+    def n_sources(self) -> int:
+        """Number of sources K."""
+
+    @property
+    def source_positions(self) -> np.ndarray:
+        """(K, 2) source positions (m)."""
+
+    def reset(self, seed: int | Sequence[int]) -> None:
+        """Start all worlds afresh: an int gives worlds seeds seed, seed + 1, ...; or one seed per world."""
+
+    def advance(self, duration: float) -> None:
+        """Advance all worlds by ``duration`` seconds."""
+
+    def wind_at(self, points: np.ndarray) -> np.ndarray:
+        """Wind velocity (m/s) at ``points`` (B, Q, 2) -> (B, Q, 2)."""
+
+    def concentration_at(self, points: np.ndarray, per_source: bool = False) -> np.ndarray:
+        """Concentration at ``points`` (B, Q, 2) -> (B, Q), or (B, Q, K) split by source."""

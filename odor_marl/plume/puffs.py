@@ -1,0 +1,167 @@
+"""Odour puffs of the filament model (pompy's PlumeModel), batched over B worlds.
+
+Puffs live in pre-allocated (B, max_puffs) arrays. The live puffs of world b always fill slots
+[0, n_live[b]) in release order (a stable compaction after each step keeps them packed), so every
+step works on the leading ``width = max(n_live)`` slots only (a view, no copy). Each step:
+
+1. each source releases a Poisson(rate * dt) number of puffs at its position (z = 0),
+2. every puff moves by the local wind plus a centre-relative white-noise velocity (x, y, and z when
+   vertical dispersion is on) and its r^2 grows by ``puff_spread_rate * dt``,
+3. puffs outside the area are removed.
+
+Random numbers come from ``rng`` with counters (step, slot, axis), so world b of a batch is
+bit-identical to the same seed run alone.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+from scipy.stats import poisson
+
+from odor_marl.plume import rng
+from odor_marl.plume.config import PlumeConfig
+
+_TWO_PI_POW_1_5 = (2.0 * np.pi) ** 1.5
+
+
+class PuffSet:
+    """Puff state: ``x``, ``y``, ``z``, ``r_sq`` float64 and ``source`` int of shape (B, max_puffs);
+    world b's live puffs are its first ``n_live[b]`` slots."""
+
+    def __init__(self, config: PlumeConfig) -> None:
+        self.config = config
+        self.src_xy = np.array(config.sources, dtype=float)  # (K, 2)
+        self._cdf: dict[float, np.ndarray] = {}
+        self.resize(0)
+
+    def resize(self, batch_size: int) -> None:
+        """Empty arrays for ``batch_size`` worlds."""
+        shape = (batch_size, self.config.max_puffs)
+        self.x = np.zeros(shape)
+        self.y = np.zeros(shape)
+        self.z = np.zeros(shape)
+        self.r_sq = np.full(shape, self.config.puff_init_r_sq)
+        self.source = np.zeros(shape, dtype=np.int16)
+        self.n_live = np.zeros(batch_size, dtype=np.int64)
+
+    @property
+    def width(self) -> int:
+        """Slots >= width are dead in every world."""
+        return int(self.n_live.max()) if self.n_live.size else 0
+
+    @property
+    def alive(self) -> np.ndarray:
+        """(B, max_puffs) live-slot mask."""
+        return np.arange(self.config.max_puffs) < self.n_live[:, None]
+
+    def _release_cdf(self, dt: float) -> np.ndarray:
+        """(K, n) Poisson CDF of the release count per step, up to where it reaches 1 in float64."""
+        if dt not in self._cdf:
+            lam = np.asarray(self.config.rates) * dt
+            n = int(lam.max() + 12 * np.sqrt(lam.max()) + 20)  # P(count >= n) < 1e-20
+            self._cdf[dt] = poisson.cdf(np.arange(n)[None, :], lam[:, None])
+        return self._cdf[dt]
+
+    def release(self, key: np.ndarray, step: int, dt: float) -> None:
+        """Poisson release at every source, appended after the live puffs; ``key`` (B,) uint64."""
+        cfg = self.config
+        k = cfg.n_sources
+        u = rng.uniform(key[:, None], np.uint64(step * k) + np.arange(k, dtype=np.uint64))  # (B, K)
+        counts = (u[..., None] > self._release_cdf(dt)[None]).sum(axis=-1)  # inverse Poisson CDF
+        room = cfg.max_puffs - self.n_live
+        cum = np.minimum(np.cumsum(counts, axis=1), room[:, None])  # the cap clips later sources first
+        n_new = cum[:, -1]
+        if not n_new.any():
+            return
+        span = int((self.n_live + n_new).max())
+        rank = np.arange(span) - self.n_live[:, None]  # 0-based rank of each new puff, (B, span)
+        new = (rank >= 0) & (rank < n_new[:, None])
+        src = np.minimum((rank[..., None] >= cum[:, None, :]).sum(axis=-1), k - 1)  # which source
+        self.x[:, :span] = np.where(new, self.src_xy[src, 0], self.x[:, :span])
+        self.y[:, :span] = np.where(new, self.src_xy[src, 1], self.y[:, :span])
+        self.z[:, :span][new] = 0.0
+        self.r_sq[:, :span][new] = cfg.puff_init_r_sq
+        self.source[:, :span] = np.where(new, src, self.source[:, :span])
+        self.n_live += n_new
+
+    def transport(
+        self, key: np.ndarray, step: int, dt: float, wind: Callable[[np.ndarray, np.ndarray], np.ndarray]
+    ) -> None:
+        """Move the live puffs for ``dt`` s in ``wind(x, y) -> (..., 2)``; remove those that leave."""
+        cfg = self.config
+        w = self.width
+        if w == 0:
+            return
+        x, y, z, r_sq = self.x[:, :w], self.y[:, :w], self.z[:, :w], self.r_sq[:, :w]
+        vel = wind(x, y)  # (B, w, 2)
+        n_axes = 3 if cfg.vertical_dispersion else 2
+        slots = np.arange(w, dtype=np.uint64)
+        counters = (np.uint64(step * cfg.max_puffs) + slots)[:, None] * np.uint64(3) + np.arange(
+            n_axes, dtype=np.uint64
+        )
+        # White-noise velocity of std s at dt_ref has displacement std s * sqrt(dt_ref * dt) over dt.
+        noise = rng.normal(key[:, None, None], counters[None]) * (
+            cfg.centre_rel_diff_scale * np.sqrt(cfg.centre_rel_diff_dt * dt)
+        )
+        x += vel[..., 0] * dt + noise[..., 0]
+        y += vel[..., 1] * dt + noise[..., 1]
+        if cfg.vertical_dispersion:
+            z += noise[..., 2]
+        r_sq += cfg.puff_spread_rate * dt
+        keep = (x >= cfg.x_min) & (x <= cfg.x_max) & (y >= cfg.y_min) & (y <= cfg.y_max)
+        keep &= np.arange(w) < self.n_live[:, None]
+        # Stable compaction: survivors move to the front in their order.
+        order = np.argsort(~keep, axis=1, kind="stable")
+        for arr in (self.x, self.y, self.z, self.r_sq, self.source):
+            arr[:, :w] = np.take_along_axis(arr[:, :w], order, axis=1)
+        self.n_live = keep.sum(axis=1)
+
+    def concentration_at(self, qx: np.ndarray, qy: np.ndarray, per_source: bool = False) -> np.ndarray:
+        """Gaussian-puff sum at query points on z = 0 (model units).
+
+        Each puff contributes Q / ((2 pi)^1.5 r^3) exp(-|p - p_i|^2 / (2 r^2)) (3-D Gaussian, r^2 = r_sq).
+
+        Args:
+            qx, qy: (B, n) query coordinates (m).
+            per_source: also split by source.
+        Returns:
+            (B, n) summed, or (B, n, K) per source.
+        """
+        cfg = self.config
+        w = self.width
+        k = cfg.n_sources
+        shape = (*qx.shape, k) if per_source else qx.shape
+        if w == 0:
+            return np.zeros(shape)
+        r_sq = self.r_sq[:, None, :w]
+        d_sq = (self.x[:, None, :w] - qx[..., None]) ** 2 + (self.y[:, None, :w] - qy[..., None]) ** 2
+        d_sq += self.z[:, None, :w] ** 2
+        live = np.arange(w) < self.n_live[:, None]
+        amp = np.where(live, cfg.puff_mol_amount / (_TWO_PI_POW_1_5 * r_sq[:, 0] ** 1.5), 0.0)
+        expo = d_sq / (-2.0 * r_sq)
+        if cfg.conc_cutoff is None:
+            contrib = amp[:, None, :] * np.exp(expo)
+        else:
+            contrib = np.zeros(expo.shape)
+            near = expo > -0.5 * cfg.conc_cutoff**2
+            contrib[near] = np.broadcast_to(amp[:, None, :], expo.shape)[near] * np.exp(expo[near])
+        # Sequential sums (cumsum), not pairwise ones: trailing dead slots then add exact zeros, so a
+        # world's result does not depend on the width other worlds of its batch need.
+        if not per_source:
+            return np.cumsum(contrib, axis=-1)[..., -1]
+        src = self.source[:, None, :w]
+        return np.stack([np.cumsum(np.where(src == j, contrib, 0.0), axis=-1)[..., -1] for j in range(k)], axis=-1)
+
+    def concentration_grid(self, world: int, xs: np.ndarray, ys: np.ndarray) -> np.ndarray:
+        """Exact concentration (model units) on the grid ys x xs of world ``world``: shape (len(ys), len(xs)).
+
+        Uses the separability of the Gaussian: C = sum_i a_i g_i(y) h_i(x), one matrix product.
+        """
+        n = self.n_live[world]
+        px, py, pz, r_sq = (a[world, :n] for a in (self.x, self.y, self.z, self.r_sq))
+        amp = self.config.puff_mol_amount / (_TWO_PI_POW_1_5 * r_sq**1.5) * np.exp(-(pz**2) / (2 * r_sq))
+        gx = np.exp(-((np.asarray(xs)[None, :] - px[:, None]) ** 2) / (2 * r_sq[:, None]))
+        gy = np.exp(-((np.asarray(ys)[None, :] - py[:, None]) ** 2) / (2 * r_sq[:, None]))
+        return (gy * amp[:, None]).T @ gx

@@ -1,0 +1,101 @@
+"""Pictures of a plume world: a Figure-2-like snapshot and an animated GIF."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from matplotlib.animation import FuncAnimation, PillowWriter  # noqa: E402
+from matplotlib.colors import LogNorm  # noqa: E402
+
+from odor_marl.plume.filament import FilamentPlume  # noqa: E402
+
+#: Readings below this are drawn blank (the sensor-scale field spans many decades).
+_FLOOR = 1e-2
+
+
+def draw_plume(
+    ax: plt.Axes, plume: FilamentPlume, world: int = 0, resolution: float = 0.1, success_radius: float = 2.0
+) -> dict:
+    """Draw one world on ``ax``: readings (log colour), wind arrows, sources with their success circle.
+
+    Returns the artists (``image``, ``quiver``) so an animation can update them.
+    """
+    cfg = plume.config
+    xs = np.arange(cfg.x_min, cfg.x_max + 1e-9, resolution)
+    ys = np.arange(cfg.y_min, cfg.y_max + 1e-9, resolution)
+    field = np.maximum(plume.concentration_grid(xs, ys, world) * cfg.sensor_scale, _FLOOR)
+    image = ax.imshow(
+        field,
+        origin="lower",
+        extent=(cfg.x_min, cfg.x_max, cfg.y_min, cfg.y_max),
+        cmap="Reds",
+        norm=LogNorm(vmin=_FLOOR, vmax=30.0),
+        interpolation="nearest",
+    )
+    gx, gy, vel = plume.wind_grid(world)
+    mx, my = np.meshgrid(gx, gy, indexing="ij")
+    quiver = ax.quiver(mx, my, vel[..., 0], vel[..., 1], angles="xy", scale_units="xy", scale=1.0, width=0.002)
+    for k, (sx, sy) in enumerate(cfg.sources):
+        ax.add_patch(plt.Circle((sx, sy), success_radius, facecolor="gold", alpha=0.25, zorder=2))
+        ax.add_patch(plt.Circle((sx, sy), success_radius, fill=False, edgecolor="goldenrod", zorder=2))
+        ax.plot(sx, sy, marker="*", color="black", markersize=12, zorder=3, label="source" if k == 0 else None)
+    ax.set_xlim(cfg.x_min, cfg.x_max)
+    ax.set_ylim(cfg.y_min, cfg.y_max)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    return {"image": image, "quiver": quiver, "xs": xs, "ys": ys}
+
+
+def save_snapshot(plume: FilamentPlume, path: str | Path, world: int = 0) -> Path:
+    """Write a Figure-2-like PNG of the current state of one world."""
+    fig, ax = plt.subplots(figsize=(10, 5.4), dpi=110)
+    artists = draw_plume(ax, plume, world)
+    fig.colorbar(artists["image"], ax=ax, label="sensor reading", shrink=0.8)
+    ax.set_title(f"Filament plume at t = {plume.time:.1f} s ({plume.n_live[world]} puffs)")
+    return _save(fig, path)
+
+
+def save_animation(
+    plume: FilamentPlume, path: str | Path, seconds: float, frame_dt: float = 0.4, world: int = 0
+) -> Path:
+    """Advance ``plume`` for ``seconds`` and write an animated GIF with one frame every ``frame_dt`` s
+    (a multiple of the plume's ``puff_dt``), played at 4x real time."""
+    fig, ax = plt.subplots(figsize=(8, 4.4), dpi=80)
+    artists = draw_plume(ax, plume, world)
+    title = ax.set_title("")
+    cfg = plume.config
+
+    def frame(_: int) -> list:
+        plume.advance(frame_dt)
+        field = plume.concentration_grid(artists["xs"], artists["ys"], world) * cfg.sensor_scale
+        artists["image"].set_data(np.maximum(field, _FLOOR))
+        vel = plume.wind_grid(world)[2]
+        artists["quiver"].set_UVC(vel[..., 0].ravel(), vel[..., 1].ravel())
+        title.set_text(f"t = {plume.time:.1f} s")
+        return [artists["image"], artists["quiver"], title]
+
+    anim = FuncAnimation(fig, frame, frames=round(seconds / frame_dt), blit=False)
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.stem + ".partial" + path.suffix)
+    anim.save(tmp, writer=PillowWriter(fps=4 / frame_dt))
+    plt.close(fig)
+    tmp.replace(path)
+    return path
+
+
+def _save(fig: plt.Figure, path: str | Path) -> Path:
+    """Save atomically (temporary file, then rename)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.stem + ".partial" + path.suffix)
+    fig.savefig(tmp, bbox_inches="tight")
+    plt.close(fig)
+    tmp.replace(path)
+    return path

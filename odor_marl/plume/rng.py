@@ -1,0 +1,53 @@
+"""Counter-based random numbers, one independent stream per world and purpose.
+
+A batch of B worlds must behave as B separate simulations: world b of a batch gives bit-identical
+results to the same seed run alone. With one ``numpy.random.Generator`` per world that needs a
+Python loop over worlds on every draw; a counter-based generator does not. Every random number is
+a hash of (world key, stream, counter), so a batch draws all worlds' numbers in one vectorised call,
+and any number can be recomputed from its coordinates alone.
+
+The hash is SplitMix64 (Steele, Lea & Flood 2014) applied to ``key + (counter + 1) * GAMMA``, the
+construction SplitMix64 itself uses to walk its state; it passes BigCrush on such sequences.
+Keys are 64-bit hashes of (seed, stream); two keys' sequences overlap only if their difference is a
+multiple of GAMMA within the drawn range, a chance of about 2^-64 per draw.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.special import ndtri
+
+_GAMMA = np.uint64(0x9E3779B97F4A7C15)
+_MIX1 = np.uint64(0xBF58476D1CE4E5B9)
+_MIX2 = np.uint64(0x94D049BB133111EB)
+_S30, _S27, _S31, _S11 = (np.uint64(s) for s in (30, 27, 31, 11))
+_TWO_M53 = 2.0**-53
+
+
+def mix64(z: np.ndarray) -> np.ndarray:
+    """SplitMix64 finaliser on a uint64 array (wrapping arithmetic)."""
+    z = np.asarray(z, dtype=np.uint64)
+    z = (z ^ (z >> _S30)) * _MIX1
+    z = (z ^ (z >> _S27)) * _MIX2
+    return z ^ (z >> _S31)
+
+
+def stream_keys(seeds: np.ndarray, n_streams: int) -> np.ndarray:
+    """Keys of shape (B, n_streams) uint64 for B integer seeds (negative seeds are rejected)."""
+    seeds = np.asarray(seeds, dtype=np.int64)
+    if np.any(seeds < 0):
+        raise ValueError(f"seed must be >= 0, got {seeds[seeds < 0][0]}")
+    s = mix64(seeds.astype(np.uint64) * _GAMMA + np.uint64(0x5851F42D4C957F2D))
+    streams = np.arange(1, n_streams + 1, dtype=np.uint64)
+    return mix64(s[:, None] ^ mix64(streams * _GAMMA)[None, :])
+
+
+def uniform(key: np.ndarray, counter: np.ndarray) -> np.ndarray:
+    """Uniform floats in the open interval (0, 1), one per element of broadcast(key, counter)."""
+    z = mix64(np.asarray(key, dtype=np.uint64) + (np.asarray(counter, dtype=np.uint64) + np.uint64(1)) * _GAMMA)
+    return ((z >> _S11).astype(np.float64) + 0.5) * _TWO_M53
+
+
+def normal(key: np.ndarray, counter: np.ndarray) -> np.ndarray:
+    """Standard normal floats (inverse-CDF transform of ``uniform``)."""
+    return ndtri(uniform(key, counter))

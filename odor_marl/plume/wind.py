@@ -1,0 +1,178 @@
+"""Farrell et al. (2002) wind field on a coarse grid, batched over B worlds.
+
+The field (u, v) lives on the n_x x n_y interior nodes spanning the area plus one ring of ghost
+nodes. Each step (pompy's WindModel.update):
+
+1. the 8 corner values (u and v at the 4 ghost corners) follow coloured noise around the mean wind,
+2. the ghost ring interpolates linearly between its corners,
+3. the interior takes an explicit Euler step of
+   du/dt = -(u du/dx + v du/dy) + k_x/2 d2u/dx2 + k_y/2 d2u/dy2 (and the same for v)
+   with centred differences.
+
+Off-grid velocities use bicubic convolution (Keys 1981, a = -0.75: C1 and interpolating) over the
+full grid, ghost ring included, through ``torch.nn.functional.grid_sample``; pompy uses a cubic spline
+over the interior nodes. Our choice, for speed (5-7x faster than a numpy stencil gather), validated by
+the statistics test against pompy.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+from scipy.linalg import cholesky, solve_discrete_lyapunov
+
+from odor_marl.plume import rng
+from odor_marl.plume.config import PlumeConfig
+
+_N_CORNERS = 8  # u and v at 4 corners, in pompy's order (u_tl, u_tr, u_bl, u_br, v_tl, v_tr, v_bl, v_br)
+_INIT_COUNTERS = 2 * _N_CORNERS  # counters reserved for the stationary initial state
+
+
+class ColouredNoise:
+    """The corner noise: a damped oscillator x'' + 2 zeta w x' + w^2 x = G w^2 n(t), per channel.
+
+    Integrated with Euler steps of ``noise_dt`` on the state s = (x, x'): s <- M s + g n with
+    M = I + dt A and g = (0, G w^2) * (dt for "dt", sqrt(dt) for "sqrt_dt"), exactly as pompy's
+    ColouredNoiseGenerator does for its two options. ``state`` has shape (B, 8, 2).
+    """
+
+    def __init__(self, config: PlumeConfig) -> None:
+        w, zeta, h = config.noise_bandwidth, config.noise_damping, config.noise_dt
+        a = np.array([[0.0, 1.0], [-(w**2), -2.0 * zeta * w]])
+        self.m = np.eye(2) + h * a
+        scale = h if config.noise_integration == "dt" else np.sqrt(h)
+        self.g = np.array([0.0, config.noise_gain * w**2 * scale])
+        # Stationary covariance P = M P M^T + g g^T of the recursion, for a warm initial state.
+        cov = solve_discrete_lyapunov(self.m, np.outer(self.g, self.g))
+        self._chol = cholesky(cov, lower=True) if np.any(cov) else np.zeros((2, 2))
+        self.state = np.zeros((0, _N_CORNERS, 2))
+        self._cache: dict[tuple[int, int], tuple[np.ndarray, np.ndarray]] = {}
+
+    @property
+    def stationary_std(self) -> float:
+        """Stationary standard deviation of each corner's noise output x (m/s)."""
+        return float(np.hypot(*self._chol[0]))
+
+    def reset(self, key: np.ndarray) -> None:
+        """Draw each world's state from the stationary distribution; ``key`` (B,) uint64."""
+        z = rng.normal(key[:, None], np.arange(_INIT_COUNTERS, dtype=np.uint64)).reshape(-1, _N_CORNERS, 2)
+        (l00, _), (l10, l11) = self._chol  # elementwise, not matmul: bit-identical for any batch size
+        self.state = np.stack([l00 * z[..., 0], l10 * z[..., 0] + l11 * z[..., 1]], axis=-1)
+
+    def run(self, key: np.ndarray, first_step: int, n_steps: int, every: int) -> np.ndarray:
+        """Advance ``n_steps`` noise steps; return the outputs x after every ``every``-th step.
+
+        The recursion is linear, so the state after k steps is M^k s_0 + sum_j M^(k-1-j) g n_j: all
+        steps at once, elementwise (no matrix product, whose rounding could depend on the batch size).
+
+        Args:
+            key: (B,) uint64 stream keys.
+            first_step: global index of the first step (selects its random numbers).
+        Returns:
+            (n_steps // every, B, 8) noise outputs (m/s).
+        """
+        counters = _INIT_COUNTERS + (first_step + np.arange(n_steps, dtype=np.uint64)[:, None]) * _N_CORNERS
+        n = rng.normal(key[:, None, None], counters.T[None] + np.arange(_N_CORNERS, dtype=np.uint64)[:, None])
+        phi, conv = self._propagators(n_steps, every)  # (W, 2, 2), (W, 2, n_steps)
+        x0, v0 = self.state[..., 0, None], self.state[..., 1, None]  # (B, 8, 1)
+        forced = (n[:, :, None, None, :] * conv).sum(axis=-1)  # (B, 8, W, 2)
+        states = phi[:, :, 0] * x0[..., None] + phi[:, :, 1] * v0[..., None] + forced
+        self.state = states[:, :, -1]
+        return np.moveaxis(states[..., 0], -1, 0)
+
+    def _propagators(self, n_steps: int, every: int) -> tuple[np.ndarray, np.ndarray]:
+        """M^k and the noise weights M^(k-1-j) g (zero for j >= k) for k = every, 2 every, ..., n_steps."""
+        cache_key = (n_steps, every)
+        if cache_key not in self._cache:
+            powers = [np.eye(2)]
+            for _ in range(n_steps):
+                powers.append(self.m @ powers[-1])
+            ks = range(every, n_steps + 1, every)
+            phi = np.stack([powers[k] for k in ks])
+            conv = np.zeros((len(ks), 2, n_steps))
+            for w, k in enumerate(ks):
+                for j in range(k):
+                    conv[w, :, j] = powers[k - 1 - j] @ self.g
+            self._cache[cache_key] = (phi, conv)
+        return self._cache[cache_key]
+
+
+class WindField:
+    """Batched coarse-grid wind; ``grid`` has shape (2, B, n_x + 2, n_y + 2) holding u and v in m/s."""
+
+    def __init__(self, config: PlumeConfig) -> None:
+        self.config = config
+        nx, ny = config.wind_grid
+        self.dx, self.dy = config.grid_spacing
+        self.mean = config.wind_speed * np.array([np.cos(config.wind_direction), np.sin(config.wind_direction)])
+        self.noise = ColouredNoise(config)
+        self.substeps = round(config.wind_dt / config.noise_dt)
+        # Ghost-ring nodes and their bilinear weights on the 4 corners (tl, tr, bl, br) = index
+        # (0, 0), (-1, 0), (0, -1), (-1, -1): on each edge this is pompy's linear ramp.
+        ix, iy = np.meshgrid(np.arange(nx + 2), np.arange(ny + 2), indexing="ij")
+        ring = (ix == 0) | (ix == nx + 1) | (iy == 0) | (iy == ny + 1)
+        self._ring = (ix[ring], iy[ring])
+        sx, sy = ix[ring] / (nx + 1), iy[ring] / (ny + 1)
+        self._ring_w = np.stack([(1 - sx) * (1 - sy), sx * (1 - sy), (1 - sx) * sy, sx * sy])  # (4, n_ring)
+        self.grid = np.zeros((2, 0, nx + 2, ny + 2))
+        self._noise_step = 0
+
+    @property
+    def batch_size(self) -> int:
+        return self.grid.shape[1]
+
+    def reset(self, key: np.ndarray) -> None:
+        """Uniform mean wind, corner noise from its stationary distribution; ``key`` (B,) uint64."""
+        nx, ny = self.config.wind_grid
+        self.key = key
+        self.grid = np.broadcast_to(self.mean[:, None, None, None], (2, len(key), nx + 2, ny + 2)).copy()
+        self.noise.reset(key)
+        self._noise_step = 0
+        self._set_ring(self.noise.state[..., 0])
+
+    def _set_ring(self, noise: np.ndarray) -> None:
+        """Ghost ring from corner noise (B, 8): corners = mean + noise, linear along each edge."""
+        corners = noise.reshape(-1, 2, 4) + self.mean[None, :, None]  # (B, component, corner)
+        w = self._ring_w
+        ring = corners[..., 0:1] * w[0] + corners[..., 1:2] * w[1] + corners[..., 2:3] * w[2] + corners[..., 3:4] * w[3]
+        self.grid[:, :, self._ring[0], self._ring[1]] = ring.transpose(1, 0, 2)
+
+    def advance(self, n_steps: int) -> None:
+        """Take ``n_steps`` wind steps of ``wind_dt`` (each: noise, ghost ring, interior PDE)."""
+        if n_steps == 0:
+            return
+        kx, ky = self.config.wind_diffusivity
+        cx, cy = 0.5 / self.dx, 0.5 / self.dy
+        lx, ly = 0.5 * kx / self.dx**2, 0.5 * ky / self.dy**2
+        dt = self.config.wind_dt
+        corner_noise = self.noise.run(self.key, self._noise_step, n_steps * self.substeps, self.substeps)
+        self._noise_step += n_steps * self.substeps
+        f = self.grid
+        inner = f[:, :, 1:-1, 1:-1]
+        for noise in corner_noise:
+            self._set_ring(noise)
+            east, west = f[:, :, 2:, 1:-1], f[:, :, :-2, 1:-1]
+            north, south = f[:, :, 1:-1, 2:], f[:, :, 1:-1, :-2]
+            twice = 2.0 * inner
+            dfdt = (east + west - twice) * lx + (north + south - twice) * ly
+            dfdt -= inner[0] * ((east - west) * cx) + inner[1] * ((north - south) * cy)
+            inner += dt * dfdt
+
+    def velocity_at(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """Wind (m/s) at points x, y of shape (B, n) (one row per world); returns shape (B, n, 2).
+
+        Bicubic convolution (Keys, a = -0.75) over the whole grid, ghost ring included, so cells at the
+        edge of the area use the ghost nodes as their outer stencil points; points beyond the ghost ring
+        take the value at its edge.
+        """
+        c = self.config
+        grid = torch.from_numpy(self.grid).permute(1, 0, 3, 2)  # (B, 2, n_y + 2, n_x + 2): rows are y
+        # Normalised coordinates: -1 and 1 are the centres of the ghost nodes (align_corners=True).
+        span_x = c.x_max - c.x_min + 2 * self.dx
+        span_y = c.y_max - c.y_min + 2 * self.dy
+        where = np.stack([(x - c.x_min + self.dx) / span_x, (y - c.y_min + self.dy) / span_y], axis=-1) * 2 - 1
+        out = F.grid_sample(
+            grid, torch.from_numpy(where[:, None]), mode="bicubic", padding_mode="border", align_corners=True
+        )  # (B, 2, 1, n)
+        return out[:, :, 0].permute(0, 2, 1).numpy()

@@ -1,0 +1,77 @@
+"""Reproducibility: same seed -> bit-identical plume; world b of a batch == that seed alone."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from odor_marl.plume import FilamentPlume, PlumeConfig
+
+CONFIGS = {
+    "paper": PlumeConfig(),
+    "sqrt_dt": PlumeConfig(noise_integration="sqrt_dt"),
+    "two_sources_cutoff": PlumeConfig(sources=((5.0, -4.0), (8.0, 4.0)), release_rate=(10.0, 4.0), conc_cutoff=4.0),
+}
+QUERY = np.array([[10.0, 0.0], [20.0, 0.0], [30.0, 0.0], [20.0, 3.0], [12.0, -4.0]])
+
+
+def _snapshot(plume: FilamentPlume, world: int) -> dict[str, np.ndarray]:
+    """Everything observable about one world: live puffs (in slot order), wind grid, readings."""
+    p = plume.puffs
+    live = p.alive[world]
+    q = np.broadcast_to(QUERY, (plume.batch_size, *QUERY.shape))
+    return {
+        "x": p.x[world, live],
+        "y": p.y[world, live],
+        "z": p.z[world, live],
+        "r_sq": p.r_sq[world, live],
+        "source": p.source[world, live],
+        "slots": np.flatnonzero(live),
+        "wind": plume.wind.grid[:, world].copy(),
+        "conc": plume.concentration_at(q, per_source=True)[world],
+        "wind_at": plume.wind_at(q)[world],
+    }
+
+
+def _run(config: PlumeConfig, seed, batch: int, seconds: float = 25.0) -> FilamentPlume:
+    plume = FilamentPlume(replace(config, warmup_time=20.0), batch_size=batch)
+    plume.reset(seed=seed)
+    plume.advance(seconds)
+    return plume
+
+
+@pytest.mark.parametrize("name", list(CONFIGS))
+def test_world_of_a_batch_equals_the_same_seed_alone(name):
+    cfg = CONFIGS[name]
+    batch = _run(cfg, seed=[42, 7, 1234, 5], batch=4)
+    for b, seed in enumerate([42, 7, 1234, 5]):
+        alone = _run(cfg, seed=seed, batch=1)
+        got, want = _snapshot(batch, b), _snapshot(alone, 0)
+        for key in want:
+            np.testing.assert_array_equal(got[key], want[key], err_msg=f"{name}: world {b}, {key}")
+
+
+def test_int_seed_gives_consecutive_world_seeds():
+    a = _run(CONFIGS["paper"], seed=10, batch=3)
+    b = _run(CONFIGS["paper"], seed=[10, 11, 12], batch=3)
+    np.testing.assert_array_equal(a.puffs.x, b.puffs.x)
+
+
+def test_same_seed_is_bit_identical_and_different_seeds_differ():
+    a, b, c = (_run(CONFIGS["paper"], seed=s, batch=2) for s in (3, 3, 4))
+    for key, value in _snapshot(a, 1).items():
+        np.testing.assert_array_equal(value, _snapshot(b, 1)[key])
+    assert not np.array_equal(a.wind.grid, c.wind.grid)
+    assert not np.array_equal(_snapshot(a, 0)["conc"], _snapshot(c, 0)["conc"])
+
+
+def test_reset_restarts_the_same_plume():
+    plume = _run(CONFIGS["paper"], seed=9, batch=1, seconds=5.0)
+    first = _snapshot(plume, 0)
+    plume.advance(13.0)
+    plume.reset(seed=9)
+    plume.advance(5.0)
+    for key, value in _snapshot(plume, 0).items():
+        np.testing.assert_array_equal(value, first[key])
