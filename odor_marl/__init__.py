@@ -1,6 +1,25 @@
 """odor-marl: robotic odour-source search in a filament plume, for one robot or many."""
 
+import gymnasium
+
+from odor_marl.config import PRESETS, SearchConfig, make_config
+from odor_marl.core import SearchCore
+from odor_marl.env import OdorSearchEnv, parallel_env
 from odor_marl.plume import FilamentPlume, GaussianPlume, PlumeConfig, PlumeModel
 
-__all__ = ["FilamentPlume", "GaussianPlume", "PlumeConfig", "PlumeModel"]
+__all__ = [
+    "PRESETS",
+    "FilamentPlume",
+    "GaussianPlume",
+    "OdorSearchEnv",
+    "PlumeConfig",
+    "PlumeModel",
+    "SearchConfig",
+    "SearchCore",
+    "make_config",
+    "parallel_env",
+]
 __version__ = "0.1.0"
+
+if "odor_marl/PlumeSearch-v0" not in gymnasium.registry:
+    gymnasium.register(id="odor_marl/PlumeSearch-v0", entry_point="odor_marl.gym_env:PlumeSearchEnv")

@@ -32,6 +32,26 @@ def _plume(args: argparse.Namespace) -> int:
     return 0
 
 
+def _episode(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from odor_marl.config import make_config
+    from odor_marl.env import OdorSearchEnv
+    from odor_marl.rendering import save_video
+
+    env = OdorSearchEnv(make_config(args.config), render_mode="rgb_array")
+    env.reset(seed=args.seed)
+    rng = np.random.default_rng(args.seed)
+    frames = [env.render()]
+    while env.agents:
+        env.step({a: rng.uniform(-1, 1, env.action_space(a).shape) for a in env.agents})
+        frames.append(env.render())
+    path = save_video(frames, args.out)
+    found = int((env.core.found_by[0] >= 0).sum())
+    print(f"wrote {path}: {len(frames) - 1} steps, {found}/{len(env.core.sources)} sources found (random actions)")
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="odor-marl", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -46,6 +66,11 @@ def main(argv: list[str] | None = None) -> int:
     )
     p.add_argument("--gif-seconds", type=float, default=30.0, help="length of the GIF, 0 for none")
     p.set_defaults(func=_plume)
+    e = sub.add_parser("episode", help="run one episode with random actions and write it as a GIF or MP4")
+    e.add_argument("--config", default="paper", help="preset name or YAML/JSON file (default: %(default)s)")
+    e.add_argument("--seed", type=int, default=0)
+    e.add_argument("--out", default="results/episode.gif", help=".gif or .mp4 (default: %(default)s)")
+    e.set_defaults(func=_episode)
     args = parser.parse_args(argv)
     return args.func(args)
 

@@ -104,13 +104,6 @@ class FilamentPlume:
         """Concentration (model units) of one world on the grid ys x xs -> (len(ys), len(xs))."""
         return self.puffs.concentration_grid(world, np.asarray(xs, float), np.asarray(ys, float))
 
-    def wind_grid(self, world: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Interior wind nodes of one world: x (n_x,), y (n_y,), velocity (n_x, n_y, 2) in m/s."""
-        cfg = self.config
-        xs = np.linspace(cfg.x_min, cfg.x_max, cfg.wind_grid[0])
-        ys = np.linspace(cfg.y_min, cfg.y_max, cfg.wind_grid[1])
-        return xs, ys, np.moveaxis(self.wind.grid[:, world, 1:-1, 1:-1], 0, -1).copy()
-
     @property
     def n_live(self) -> np.ndarray:
         """(B,) live puffs per world."""

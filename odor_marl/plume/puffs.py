@@ -27,8 +27,8 @@ _TWO_PI_POW_1_5 = (2.0 * np.pi) ** 1.5
 
 
 class PuffSet:
-    """Puff state: ``x``, ``y``, ``z``, ``r_sq`` float64 and ``source`` int of shape (B, max_puffs);
-    world b's live puffs are its first ``n_live[b]`` slots."""
+    """Puff state: ``x``, ``y``, ``z``, ``r_sq`` and ``source`` (its index, as a float) of shape
+    (B, max_puffs), views of one block ``data``; world b's live puffs are its first ``n_live[b]`` slots."""
 
     def __init__(self, config: PlumeConfig) -> None:
         self.config = config
@@ -38,12 +38,10 @@ class PuffSet:
 
     def resize(self, batch_size: int) -> None:
         """Empty arrays for ``batch_size`` worlds."""
-        shape = (batch_size, self.config.max_puffs)
-        self.x = np.zeros(shape)
-        self.y = np.zeros(shape)
-        self.z = np.zeros(shape)
-        self.r_sq = np.full(shape, self.config.puff_init_r_sq)
-        self.source = np.zeros(shape, dtype=np.int16)
+        # One (5, B, max_puffs) block, so the compaction reorders every field with one gather.
+        self.data = np.zeros((5, batch_size, self.config.max_puffs))
+        self.x, self.y, self.z, self.r_sq, self.source = self.data
+        self.r_sq[:] = self.config.puff_init_r_sq  # dead slots keep a valid radius
         self.n_live = np.zeros(batch_size, dtype=np.int64)
 
     @property
@@ -114,8 +112,7 @@ class PuffSet:
         keep &= np.arange(w) < self.n_live[:, None]
         # Stable compaction: survivors move to the front in their order.
         order = np.argsort(~keep, axis=1, kind="stable")
-        for arr in (self.x, self.y, self.z, self.r_sq, self.source):
-            arr[:, :w] = np.take_along_axis(arr[:, :w], order, axis=1)
+        self.data[:, :, :w] = np.take_along_axis(self.data[:, :, :w], order[None], axis=2)
         self.n_live = keep.sum(axis=1)
 
     def concentration_at(self, qx: np.ndarray, qy: np.ndarray, per_source: bool = False) -> np.ndarray:

@@ -12,35 +12,44 @@ import numpy as np  # noqa: E402
 from matplotlib.animation import FuncAnimation, PillowWriter  # noqa: E402
 from matplotlib.colors import LogNorm  # noqa: E402
 
+from odor_marl.plume.config import PlumeConfig  # noqa: E402
 from odor_marl.plume.filament import FilamentPlume  # noqa: E402
+from odor_marl.plume.protocol import PlumeModel  # noqa: E402
 
 #: Readings below this are drawn blank (the sensor-scale field spans many decades).
 _FLOOR = 1e-2
 
 
 def draw_plume(
-    ax: plt.Axes, plume: FilamentPlume, world: int = 0, resolution: float = 0.1, success_radius: float = 2.0
+    ax: plt.Axes,
+    plume: PlumeModel,
+    world: int = 0,
+    config: PlumeConfig | None = None,
+    resolution: float = 0.1,
+    success_radius: float = 2.0,
 ) -> dict:
     """Draw one world on ``ax``: readings (log colour), wind arrows, sources with their success circle.
 
-    Returns the artists (``image``, ``quiver``) so an animation can update them.
+    ``config`` gives the area (default: ``plume.config``). Returns the artists (``image``, ``quiver``)
+    and the grid (``xs``, ``ys``) so an animation can update them.
     """
-    cfg = plume.config
+    cfg = config if config is not None else plume.config
     xs = np.arange(cfg.x_min, cfg.x_max + 1e-9, resolution)
     ys = np.arange(cfg.y_min, cfg.y_max + 1e-9, resolution)
-    field = np.maximum(plume.concentration_grid(xs, ys, world) * cfg.sensor_scale, _FLOOR)
     image = ax.imshow(
-        field,
+        reading_field(plume, xs, ys, world),
         origin="lower",
         extent=(cfg.x_min, cfg.x_max, cfg.y_min, cfg.y_max),
         cmap="Reds",
         norm=LogNorm(vmin=_FLOOR, vmax=30.0),
         interpolation="nearest",
     )
-    gx, gy, vel = plume.wind_grid(world)
+    gx = np.linspace(cfg.x_min, cfg.x_max, cfg.wind_grid[0])
+    gy = np.linspace(cfg.y_min, cfg.y_max, cfg.wind_grid[1])
     mx, my = np.meshgrid(gx, gy, indexing="ij")
+    vel = wind_field(plume, mx, my, world)
     quiver = ax.quiver(mx, my, vel[..., 0], vel[..., 1], angles="xy", scale_units="xy", scale=1.0, width=0.002)
-    for k, (sx, sy) in enumerate(cfg.sources):
+    for k, (sx, sy) in enumerate(plume.source_positions):
         ax.add_patch(plt.Circle((sx, sy), success_radius, facecolor="gold", alpha=0.25, zorder=2))
         ax.add_patch(plt.Circle((sx, sy), success_radius, fill=False, edgecolor="goldenrod", zorder=2))
         ax.plot(sx, sy, marker="*", color="black", markersize=12, zorder=3, label="source" if k == 0 else None)
@@ -49,7 +58,26 @@ def draw_plume(
     ax.set_aspect("equal")
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
-    return {"image": image, "quiver": quiver, "xs": xs, "ys": ys}
+    return {"image": image, "quiver": quiver, "xs": xs, "ys": ys, "wind_xy": (mx, my)}
+
+
+def reading_field(plume: PlumeModel, xs: np.ndarray, ys: np.ndarray, world: int = 0) -> np.ndarray:
+    """Sensor readings of one world on the grid ys x xs (floored at the colour scale's minimum)."""
+    if hasattr(plume, "concentration_grid"):  # FilamentPlume: fast separable evaluation
+        field = plume.concentration_grid(xs, ys, world)
+    else:
+        gx, gy = np.meshgrid(xs, ys)
+        points = np.zeros((plume.batch_size, gx.size, 2))
+        points[world] = np.stack([gx.ravel(), gy.ravel()], -1)
+        field = plume.concentration_at(points)[world].reshape(gx.shape)
+    return np.maximum(field * plume.sensor_scale, _FLOOR)
+
+
+def wind_field(plume: PlumeModel, mx: np.ndarray, my: np.ndarray, world: int = 0) -> np.ndarray:
+    """Wind (..., 2) of one world at the points mx, my."""
+    points = np.zeros((plume.batch_size, mx.size, 2))
+    points[world] = np.stack([mx.ravel(), my.ravel()], -1)
+    return plume.wind_at(points)[world].reshape(*mx.shape, 2)
 
 
 def save_snapshot(plume: FilamentPlume, path: str | Path, world: int = 0) -> Path:
@@ -69,13 +97,11 @@ def save_animation(
     fig, ax = plt.subplots(figsize=(8, 4.4), dpi=80)
     artists = draw_plume(ax, plume, world)
     title = ax.set_title("")
-    cfg = plume.config
 
     def frame(_: int) -> list:
         plume.advance(frame_dt)
-        field = plume.concentration_grid(artists["xs"], artists["ys"], world) * cfg.sensor_scale
-        artists["image"].set_data(np.maximum(field, _FLOOR))
-        vel = plume.wind_grid(world)[2]
+        artists["image"].set_data(reading_field(plume, artists["xs"], artists["ys"], world))
+        vel = wind_field(plume, *artists["wind_xy"], world)
         artists["quiver"].set_UVC(vel[..., 0].ravel(), vel[..., 1].ravel())
         title.set_text(f"t = {plume.time:.1f} s")
         return [artists["image"], artists["quiver"], title]

@@ -32,13 +32,17 @@ def mix64(z: np.ndarray) -> np.ndarray:
     return z ^ (z >> _S31)
 
 
-def stream_keys(seeds: np.ndarray, n_streams: int) -> np.ndarray:
-    """Keys of shape (B, n_streams) uint64 for B integer seeds (negative seeds are rejected)."""
+def stream_keys(seeds: np.ndarray, n_streams: int, first: int = 0) -> np.ndarray:
+    """Keys of shape (B, n_streams) uint64 of streams first, ..., first + n_streams - 1 for B seeds >= 0.
+
+    Stream numbers in use: 0-2 the plume (wind noise, release, transport), 3-5 the robots (start poses,
+    Levy steps, sensor noise).
+    """
     seeds = np.asarray(seeds, dtype=np.int64)
     if np.any(seeds < 0):
         raise ValueError(f"seed must be >= 0, got {seeds[seeds < 0][0]}")
     s = mix64(seeds.astype(np.uint64) * _GAMMA + np.uint64(0x5851F42D4C957F2D))
-    streams = np.arange(1, n_streams + 1, dtype=np.uint64)
+    streams = np.arange(first + 1, first + n_streams + 1, dtype=np.uint64)
     return mix64(s[:, None] ^ mix64(streams * _GAMMA)[None, :])
 
 

@@ -1,0 +1,65 @@
+"""Action models: from an action in Box(-1, 1) to the robot's new heading and step length.
+
+All functions take arrays of any common shape (B, N robots, ...); angles in rad, lengths in m.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from odor_marl.config import SearchConfig
+
+
+def wrap_angle(a: np.ndarray) -> np.ndarray:
+    """Angles wrapped to [-pi, pi)."""
+    return (np.asarray(a) + np.pi) % (2 * np.pi) - np.pi
+
+
+def rescale(a: np.ndarray, bounds: tuple[float, float]) -> np.ndarray:
+    """Map a in [-1, 1] linearly onto [low, high]."""
+    low, high = bounds
+    return low + 0.5 * (np.asarray(a) + 1.0) * (high - low)
+
+
+def levy_parameters(actions: np.ndarray, config: SearchConfig) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(mu, alpha, beta) from a Levy action (..., 3) in [-1, 1]: the MCOTSK outputs after Tanh, rescaled."""
+    return (
+        rescale(actions[..., 0], config.mu_bounds),
+        rescale(actions[..., 1], config.alpha_bounds),
+        rescale(actions[..., 2], config.beta_bounds),
+    )
+
+
+def levy_turn(alpha: np.ndarray, beta: np.ndarray, heading: np.ndarray, upwind: np.ndarray, rnd: np.ndarray):
+    """New heading T_a (Eqs. 11 and 13).
+
+    T_a = 2 atan((1 - alpha) / (1 + alpha) tan(pi (rnd - 0.5))) + bias, bias = beta theta_u + (1 - beta) theta_a,
+    with the blend taken on the circle: bias = theta_a + beta * wrap(theta_u - theta_a), so that headings
+    of -179 and 179 degrees blend to 180, not 0. The random term is wrapped-Cauchy distributed with
+    concentration alpha (alpha = 1: no turn noise; alpha = 0: uniform).
+    """
+    bias = heading + beta * wrap_angle(upwind - heading)
+    spread = 2.0 * np.arctan((1.0 - alpha) / (1.0 + alpha) * np.tan(np.pi * (rnd - 0.5)))
+    return wrap_angle(bias + spread)
+
+
+def levy_step(mu: np.ndarray, rnd: np.ndarray, min_step: float, max_step: float) -> np.ndarray:
+    """Step length M_l = L_min * rnd^(1 / (1 - mu)) (Eq. 12), a Pareto law with tail index mu - 1,
+    capped at ``max_step`` (the authors cap it at 1 m per step)."""
+    return np.minimum(min_step * rnd ** (1.0 / (1.0 - mu)), max_step)
+
+
+def decode(
+    actions: np.ndarray, heading: np.ndarray, upwind: np.ndarray, rnd: np.ndarray, config: SearchConfig
+) -> tuple[np.ndarray, np.ndarray]:
+    """New heading and step length for actions (..., A) already clipped to [-1, 1].
+
+    ``rnd`` (..., 2) holds the two uniform numbers of Eqs. 11 and 12 (unused by the direct model).
+    """
+    if config.action_model == "levy":
+        mu, alpha, beta = levy_parameters(actions, config)
+        new_heading = levy_turn(alpha, beta, heading, upwind, rnd[..., 0])
+        return new_heading, levy_step(mu, rnd[..., 1], config.levy_min_step, config.max_step)
+    turn = actions[..., 0] * config.max_turn
+    step = rescale(actions[..., 1], (0.0, config.max_step))
+    return wrap_angle(heading + turn), step

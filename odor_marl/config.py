@@ -1,0 +1,251 @@
+"""The search task: N robots, K sources, one plume. ``SearchConfig`` plus the named presets.
+
+``make_config("paper", n_robots=4)`` takes a preset name, a ``SearchConfig``, a dict, or a path to a
+YAML/JSON file, then applies overrides; an override may name a ``SearchConfig`` field or a
+``PlumeConfig`` field (the two sets do not overlap).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field, fields, replace
+from pathlib import Path
+from typing import Any
+
+from odor_marl.checks import check_choice, check_int, check_number
+from odor_marl.plume.config import PlumeConfig
+
+ACTION_MODELS = ("levy", "direct")
+REWARDS = ("paper", "authors")
+#: Observation features and their widths; "neighbours" has 3 values per neighbour.
+FEATURES = ("concentration", "concentration_change", "wind", "heading", "position", "neighbours")
+
+
+@dataclass(frozen=True)
+class SearchConfig:
+    """Robots, actions, observations and rewards. Lengths in m, angles in rad, times in s.
+
+    Task: ``n_robots`` robots start uniformly in the box ``start_x`` x ``start_y`` with heading
+    ``start_heading`` (None: uniform); each step lasts ``step_duration`` s of plume time; a robot
+    succeeds within ``success_radius`` of a source, fails when it leaves the area, and is truncated after
+    ``max_steps`` steps. ``seed_offset`` is added to every episode seed (so ``paper_test`` draws plumes
+    and starts no training seed gives). With ``end_when_all_found`` the episode ends once every source
+    is found (each source can be found once; robots reaching it in the same step all get the reward).
+
+    Action models (actions are Box(-1, 1), clipped): ``levy`` (the paper, Eqs. 11-13): 3 numbers
+    rescaled linearly to mu in ``mu_bounds``, alpha in ``alpha_bounds``, beta in ``beta_bounds``; step
+    M_l = ``levy_min_step`` * rnd^(1 / (1 - mu)) capped at ``max_step``. ``direct``: 2 numbers, the
+    turn in [-max_turn, max_turn] and the step in [0, max_step].
+
+    Observations: the features named in ``observations`` (see ``FEATURES``), concatenated; readings
+    are clipped to [0, reading_max], wind to +-wind_max; ``n_neighbours`` nearest other robots for the
+    "neighbours" feature.
+
+    Reward (Eq. 14): ``success_reward`` at a source, ``boundary_penalty`` on leaving the area, else
+    ``step_penalty`` + C / ``reward_c0`` * cos(theta_u - theta_a) ("paper"), or with the step length as
+    an extra factor, the authors' code ("authors"). Sensor: additive Gaussian noise of std
+    ``sensor_noise`` (reading units), then readings below ``detection_threshold`` read 0.
+
+    ``frozen_agents``: finished robots stay in ``agents`` as frozen, zero-reward agents until the episode
+    ends (for libraries that need every agent every step); otherwise they leave, as PettingZoo asks.
+    """
+
+    plume: PlumeConfig = field(default_factory=PlumeConfig)
+    n_robots: int = 1
+    start_x: tuple[float, float] = (23.0, 27.0)
+    start_y: tuple[float, float] = (-2.0, 2.0)
+    start_heading: float | None = math.pi
+    seed_offset: int = 0
+    max_steps: int = 60
+    step_duration: float = 1.0
+    success_radius: float = 2.0
+    end_when_all_found: bool = True
+    action_model: str = "levy"
+    mu_bounds: tuple[float, float] = (1.02, 3.0)
+    alpha_bounds: tuple[float, float] = (0.0, 1.0)
+    beta_bounds: tuple[float, float] = (0.0, 1.0)
+    levy_min_step: float = 0.5
+    max_step: float = 1.0
+    max_turn: float = math.pi
+    observations: tuple[str, ...] = ("concentration", "concentration_change")
+    n_neighbours: int = 0
+    reading_max: float = 1e4
+    wind_max: float = 50.0
+    reward: str = "paper"
+    reward_c0: float = 30.0
+    success_reward: float = 20.0
+    boundary_penalty: float = -10.0
+    step_penalty: float = -1.0
+    sensor_noise: float = 0.0
+    detection_threshold: float = 0.0
+    frozen_agents: bool = False
+
+    def __post_init__(self) -> None:
+        if isinstance(self.plume, dict):
+            object.__setattr__(self, "plume", PlumeConfig(**self.plume))
+        if not isinstance(self.plume, PlumeConfig):
+            raise ValueError(f"plume must be a PlumeConfig or a dict of its fields, got {type(self.plume).__name__}")
+        for name in ("start_x", "start_y", "mu_bounds", "alpha_bounds", "beta_bounds", "observations"):
+            object.__setattr__(self, name, tuple(getattr(self, name)))
+        p = self.plume
+        check_int("n_robots", self.n_robots, 1, 10_000)
+        _check_interval("start_x", self.start_x, p.x_min, p.x_max)
+        _check_interval("start_y", self.start_y, p.y_min, p.y_max)
+        if self.start_heading is not None:
+            check_number("start_heading", self.start_heading, -2 * math.pi, 2 * math.pi)
+        check_int("seed_offset", self.seed_offset, 0, 2**62)
+        check_int("max_steps", self.max_steps, 1, 10**7)
+        check_number("step_duration", self.step_duration, 0.0, 3600.0, low_open=True)
+        check_number("success_radius", self.success_radius, 0.0, low_open=True)
+        for k, (sx, sy) in enumerate(p.sources):
+            gap = math.hypot(max(self.start_x[0] - sx, 0.0, sx - self.start_x[1]),
+                             max(self.start_y[0] - sy, 0.0, sy - self.start_y[1]))  # fmt: skip
+            if gap <= self.success_radius:
+                raise ValueError(
+                    f"start box start_x={self.start_x}, start_y={self.start_y} comes within success_radius="
+                    f"{self.success_radius} of source {k} at {(sx, sy)}: robots could start at the source"
+                )
+        check_choice("action_model", self.action_model, ACTION_MODELS)
+        _check_interval("mu_bounds", self.mu_bounds, 1.0, 100.0, open_low=True)
+        _check_interval("alpha_bounds", self.alpha_bounds, 0.0, 1.0)
+        _check_interval("beta_bounds", self.beta_bounds, 0.0, 1.0)
+        check_number("levy_min_step", self.levy_min_step, 0.0, low_open=True)
+        check_number("max_step", self.max_step, self.levy_min_step if self.action_model == "levy" else 0.0,
+                     low_open=True)  # fmt: skip
+        check_number("max_turn", self.max_turn, 0.0, math.pi)
+        if not self.observations:
+            raise ValueError(f"observations must name at least one of {list(FEATURES)}")
+        for name in self.observations:
+            check_choice("observations", name, FEATURES)
+        if len(set(self.observations)) != len(self.observations):
+            raise ValueError(f"observations lists a feature twice: {self.observations}")
+        check_int("n_neighbours", self.n_neighbours, 0, self.n_robots - 1)
+        if ("neighbours" in self.observations) != (self.n_neighbours > 0):
+            raise ValueError("the 'neighbours' observation needs n_neighbours >= 1, and n_neighbours needs it")
+        check_number("reading_max", self.reading_max, 0.0, low_open=True)
+        check_number("wind_max", self.wind_max, 0.0, low_open=True)
+        check_choice("reward", self.reward, REWARDS)
+        check_number("reward_c0", self.reward_c0, 0.0, low_open=True)
+        for name in ("success_reward", "boundary_penalty", "step_penalty"):
+            check_number(name, getattr(self, name))
+        check_number("sensor_noise", self.sensor_noise, 0.0)
+        check_number("detection_threshold", self.detection_threshold, 0.0)
+
+    @property
+    def action_size(self) -> int:
+        return 3 if self.action_model == "levy" else 2
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain data (JSON/YAML friendly) that ``make_config`` accepts back."""
+        d = {f.name: getattr(self, f.name) for f in fields(self) if f.name != "plume"}
+        return {"plume": self.plume.to_dict(), **json.loads(json.dumps(d))}
+
+
+def _check_interval(name: str, value: tuple[float, float], low: float, high: float, open_low: bool = False) -> None:
+    if len(value) != 2:
+        raise ValueError(f"{name} must be a (low, high) pair, got {value!r}")
+    check_number(f"{name}[0]", value[0], low, high, low_open=open_low)
+    check_number(f"{name}[1]", value[1], value[0], high)
+
+
+def _multi(n_robots: int, sources: tuple[tuple[float, float], ...], **plume: Any) -> dict[str, Any]:
+    """Common settings of the multi-robot presets: local wind, heading and the nearest 3 neighbours."""
+    return {
+        "n_robots": n_robots,
+        "observations": ("concentration", "concentration_change", "wind", "heading", "neighbours"),
+        "n_neighbours": min(3, n_robots - 1),
+        "plume": replace(PlumeConfig(), sources=sources, **plume),
+    }
+
+
+#: Named configurations. ``paper``: the paper's training environment (authors' code). ``paper_test``: its
+#: test environment, our reconstruction (the paper gives no numbers): other plume realisations (episode
+#: seeds shifted by 10^6) and random starts over a larger box around the training box, x in [20, 30],
+#: y in [-3, 3], still facing upwind.
+PRESETS: dict[str, dict[str, Any]] = {
+    "paper": {},
+    "paper_test": {"start_x": (20.0, 30.0), "start_y": (-3.0, 3.0), "seed_offset": 1_000_000},
+    "multi_4x2": {
+        **_multi(4, ((5.0, -4.0), (5.0, 4.0))),
+        "start_x": (25.0, 35.0),
+        "start_y": (-6.0, 6.0),
+        "max_steps": 100,
+    },
+    "multi_8x3": {
+        **_multi(
+            8,
+            ((5.0, -8.0), (12.0, 0.0), (5.0, 8.0)),
+            x_max=60.0,
+            y_min=-15.0,
+            y_max=15.0,
+            wind_grid=(31, 16),
+            max_puffs=2500,
+        ),  # fmt: skip
+        "start_x": (35.0, 50.0),
+        "start_y": (-10.0, 10.0),
+        "max_steps": 150,
+    },
+}
+
+_SEARCH_FIELDS = {f.name for f in fields(SearchConfig)}
+_PLUME_FIELDS = {f.name for f in fields(PlumeConfig) if f.init}
+
+
+def make_config(config: str | Path | SearchConfig | dict | None = "paper", **overrides: Any) -> SearchConfig:
+    """Resolve a preset name, a config, a dict of fields, or a YAML/JSON file, then apply ``overrides``.
+
+    A file holds a mapping of fields, optionally ``base: <preset>`` and ``plume: {...}``.
+    """
+    if config is None:
+        config = "paper"
+    if isinstance(config, SearchConfig):
+        base = config
+    elif isinstance(config, dict):
+        base = _from_dict(config)
+    elif isinstance(config, str | Path) and str(config) in PRESETS:
+        base = _from_dict(PRESETS[str(config)])
+    elif isinstance(config, str | Path) and Path(config).suffix.lower() in (".json", ".yaml", ".yml"):
+        path = Path(config)
+        if not path.is_file():
+            raise ValueError(f"config file {path} does not exist")
+        text = path.read_text()
+        if path.suffix.lower() == ".json":
+            data = json.loads(text)
+        else:
+            import yaml
+
+            data = yaml.safe_load(text)
+        if not isinstance(data, dict):
+            raise ValueError(f"config file {path} must hold a mapping of fields, got {type(data).__name__}")
+        base = _from_dict(data)
+    else:
+        raise ValueError(
+            f"config {config!r} is not a preset ({sorted(PRESETS)}), a SearchConfig, a dict or a .json/.yaml path"
+        )
+    return _apply(base, overrides)
+
+
+def _from_dict(data: dict[str, Any]) -> SearchConfig:
+    data = dict(data)
+    preset = data.pop("base", None)
+    base = SearchConfig() if preset is None else make_config(preset)
+    return _apply(base, data)
+
+
+def _apply(base: SearchConfig, overrides: dict[str, Any]) -> SearchConfig:
+    search, plume = {}, {}
+    for key, value in overrides.items():
+        if key == "plume" and isinstance(value, dict):
+            plume.update(value)
+        elif key in _SEARCH_FIELDS:
+            search[key] = value
+        elif key in _PLUME_FIELDS:
+            plume[key] = value
+        else:
+            raise ValueError(f"unknown config field {key!r}; SearchConfig fields: {sorted(_SEARCH_FIELDS)}; "
+                             f"PlumeConfig fields: {sorted(_PLUME_FIELDS)}")  # fmt: skip
+    plume_cfg = search.pop("plume", base.plume)
+    if plume:
+        plume_cfg = replace(plume_cfg, **plume)
+    return replace(base, plume=plume_cfg, **search)

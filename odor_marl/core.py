@@ -1,0 +1,179 @@
+"""The rule book: robot dynamics, sensing, rewards and terminations for B worlds x N robots at once.
+
+The PettingZoo and Gymnasium envs are B = 1 views of ``SearchCore``; the Monte Carlo evaluator and the
+trainers drive it directly with hundreds of worlds, so all of them follow one code path.
+
+One robot step, for every robot still running:
+
+1. the action (clipped to [-1, 1]) gives a new heading and step length (``actions.decode``), the Levy
+   model using the upwind direction theta_u = atan2(-v, -u) of the wind at the robot;
+2. the robot turns and moves; the plume advances by ``step_duration``;
+3. it senses the concentration at its new position (sensor scale, noise, detection threshold);
+4. reward (Eq. 14) and outcome: within ``success_radius`` of a source not yet found -> ``success_reward``
+   and done; outside the area -> ``boundary_penalty`` and done; else the shaping term
+   step_penalty + C_{t+1} / C_0 * cos(theta_u - theta_a) (C_{t+1} the new reading, theta_a the new
+   heading, theta_u as in 1; times the step length for the "authors" variant); after ``max_steps``
+   steps the robot is truncated. With ``end_when_all_found``, the robots still running when the last
+   source is found end too (status "all_found").
+
+Finished robots keep their pose, readings and last observation, and receive zero reward.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from odor_marl.actions import decode, rescale
+from odor_marl.config import SearchConfig
+from odor_marl.observations import feature_bounds, observe
+from odor_marl.plume import FilamentPlume, PlumeModel
+from odor_marl.plume.filament import world_seeds
+from odor_marl.plume.rng import normal, stream_keys, uniform
+
+#: Robot status codes (``SearchCore.status``).
+STATUS = ("running", "found_source", "left_area", "truncated", "all_found")
+RUNNING, FOUND, LEFT, TRUNCATED, ALL_FOUND = range(len(STATUS))
+_START, _LEVY, _SENSOR = range(3)  # robot random streams (global stream numbers 3-5)
+
+
+class SearchCore:
+    """B worlds of N robots over one batched plume. Arrays have leading shape (B, N)."""
+
+    def __init__(self, config: SearchConfig, batch_size: int = 1, plume: PlumeModel | None = None) -> None:
+        self.config = config
+        self.plume = plume if plume is not None else FilamentPlume(config.plume, batch_size)
+        if self.plume.batch_size != batch_size:
+            raise ValueError(f"plume.batch_size = {self.plume.batch_size} differs from batch_size = {batch_size}")
+        self.batch_size = batch_size
+        self.n_robots = config.n_robots
+        self.sources = np.asarray(self.plume.source_positions, dtype=float)  # (K, 2)
+        self.obs_bounds = feature_bounds(config)
+        self.obs_size = self.obs_bounds[0].size
+        self.t = 0
+
+    # ----------------------------------------------------------------------------------------- reset
+    def reset(self, seed: int | Sequence[int]) -> np.ndarray:
+        """Start every world from its seed (plus ``seed_offset``); returns the first observations (B, N, D)."""
+        cfg, b, n = self.config, self.batch_size, self.n_robots
+        seeds = world_seeds(seed, b) + cfg.seed_offset
+        self.plume.reset(seed=seeds)
+        self._keys = stream_keys(seeds, 3, first=3)
+        u = uniform(self._keys[:, _START, None], np.arange(3 * n, dtype=np.uint64)).reshape(b, n, 3)
+        self.pos = np.stack([rescale(2 * u[..., 0] - 1, cfg.start_x), rescale(2 * u[..., 1] - 1, cfg.start_y)], -1)
+        if cfg.start_heading is None:
+            self.heading = 2 * np.pi * u[..., 2] - np.pi
+        else:
+            self.heading = np.full((b, n), float(cfg.start_heading))
+        self.start = self.pos.copy()
+        self.path = np.zeros((b, n))
+        self.steps = np.zeros((b, n), dtype=np.int64)
+        self.status = np.full((b, n), RUNNING, dtype=np.int8)
+        self.found_source = np.full((b, n), -1, dtype=np.int64)  # which source a robot found
+        self.found_by = np.full((b, len(self.sources)), -1, dtype=np.int64)  # which robot found a source
+        self.t = 0
+        self.reading = self._sense()
+        self.prev_reading = self.reading.copy()
+        self.wind = self.plume.wind_at(self.pos)
+        self.obs = observe(self)
+        return self.obs
+
+    @property
+    def active(self) -> np.ndarray:
+        """(B, N) robots still running."""
+        return self.status == RUNNING
+
+    # ------------------------------------------------------------------------------------------ step
+    def step(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Apply actions (B, N, A); return observations (B, N, D), rewards, terminated, truncated (B, N).
+
+        Actions of finished robots are ignored; their reward is 0 and their flags are False.
+        """
+        cfg = self.config
+        act = self.active
+        actions = np.clip(np.asarray(actions, dtype=float), -1.0, 1.0)
+        upwind = np.arctan2(-self.wind[..., 1], -self.wind[..., 0])
+        counters = (np.uint64(self.t * self.n_robots) + np.arange(self.n_robots, dtype=np.uint64))[:, None]
+        rnd = uniform(self._keys[:, _LEVY, None, None], counters * np.uint64(2) + np.arange(2, dtype=np.uint64))
+        heading, length = decode(actions, self.heading, upwind, rnd, cfg)
+        length = np.where(act, length, 0.0)
+        self.heading = np.where(act, heading, self.heading)
+        self.pos = self.pos + length[..., None] * np.stack([np.cos(self.heading), np.sin(self.heading)], -1)
+        self.path += length
+        self.steps += act
+        self.plume.advance(cfg.step_duration)
+        self.t += 1
+
+        reading = self._sense()
+        self.prev_reading = np.where(act, self.reading, self.prev_reading)
+        self.reading = np.where(act, reading, self.reading)
+        self.wind = np.where(act[..., None], self.plume.wind_at(self.pos), self.wind)
+
+        # Outcomes: a source not yet found, within the success radius, is found by every robot there now.
+        dist = np.linalg.norm(self.pos[:, :, None, :] - self.sources[None, None], axis=-1)  # (B, N, K)
+        near = (dist <= cfg.success_radius) & (self.found_by[:, None, :] < 0) & act[..., None]
+        reached = near.any(axis=-1)
+        first_robot = np.argmax(near, axis=1)  # (B, K)
+        newly = near.any(axis=1) & (self.found_by < 0)
+        self.found_by = np.where(newly, first_robot, self.found_by)
+        self.found_source = np.where(reached, np.argmax(near, axis=-1), self.found_source)
+        p = cfg.plume
+        x, y = self.pos[..., 0], self.pos[..., 1]
+        outside = act & ~reached & ((x < p.x_min) | (x > p.x_max) | (y < p.y_min) | (y > p.y_max))
+
+        gain = self.reading / cfg.reward_c0 * np.cos(upwind - self.heading)
+        if cfg.reward == "authors":
+            gain = gain * length
+        reward = np.where(reached, cfg.success_reward, np.where(outside, cfg.boundary_penalty, cfg.step_penalty + gain))
+        reward = np.where(act, reward, 0.0)
+
+        self.status[reached] = FOUND
+        self.status[outside] = LEFT
+        if cfg.end_when_all_found:
+            done = (self.found_by >= 0).all(axis=1)
+            self.status[(self.status == RUNNING) & done[:, None]] = ALL_FOUND
+        self.status[(self.status == RUNNING) & (self.steps >= cfg.max_steps)] = TRUNCATED
+        finished = act & (self.status != RUNNING)
+        truncated = finished & (self.status == TRUNCATED)
+        self.obs = np.where(act[..., None], observe(self), self.obs)  # finished robots keep their last one
+        return self.obs, reward, finished & ~truncated, truncated
+
+    # ------------------------------------------------------------------------------------- sensing
+    def _sense(self) -> np.ndarray:
+        """(B, N) readings at the robots: scaled concentration, additive noise, detection threshold."""
+        cfg = self.config
+        reading = self.plume.concentration_at(self.pos) * self.plume.sensor_scale
+        if cfg.sensor_noise > 0:
+            counters = np.uint64(self.t * self.n_robots) + np.arange(self.n_robots, dtype=np.uint64)
+            reading = np.maximum(reading + cfg.sensor_noise * normal(self._keys[:, _SENSOR, None], counters), 0.0)
+        return np.where(reading < cfg.detection_threshold, 0.0, reading)
+
+    # ------------------------------------------------------------------------------- global state
+    def state(self) -> np.ndarray:
+        """(B, S) float32 global state: per robot (x, y, cos, sin, reading, running), per source found,
+        and the elapsed fraction of the step limit."""
+        per_robot = np.stack(
+            [self.pos[..., 0], self.pos[..., 1], np.cos(self.heading), np.sin(self.heading),
+             np.minimum(self.reading, self.config.reading_max), self.active.astype(float)], axis=-1,
+        )  # fmt: skip
+        found = (self.found_by >= 0).astype(float)
+        elapsed = np.full((self.batch_size, 1), min(self.t / self.config.max_steps, 1.0))
+        return np.concatenate([per_robot.reshape(self.batch_size, -1), found, elapsed], axis=1).astype(np.float32)
+
+    def state_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """(low, high) of ``state()``; robots may overshoot the area by one step before they are stopped."""
+        p, c = self.config.plume, self.config
+        reach = c.max_step
+        low = [p.x_min - reach, p.y_min - reach, -1.0, -1.0, 0.0, 0.0] * self.n_robots + [0.0] * len(self.sources)
+        high = [p.x_max + reach, p.y_max + reach, 1.0, 1.0, c.reading_max, 1.0] * self.n_robots
+        high += [1.0] * len(self.sources)
+        return np.array(low + [0.0], np.float32), np.array(high + [1.0], np.float32)
+
+    def distance_overhead(self) -> tuple[np.ndarray, np.ndarray]:
+        """(B, N) straight-line distance from start to the current position, and path length / that
+        (the paper's distance overhead; NaN where the straight line is 0)."""
+        straight = np.linalg.norm(self.pos - self.start, axis=-1)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            overhead = np.where(straight > 0, self.path / straight, np.nan)
+        return straight, overhead

@@ -1,0 +1,177 @@
+"""The PettingZoo ``ParallelEnv``: N robots, K sources; a B = 1 view of ``SearchCore``."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import gymnasium
+import numpy as np
+from gymnasium.spaces import Box
+from gymnasium.utils import EzPickle
+from pettingzoo import ParallelEnv
+
+from odor_marl.config import SearchConfig, make_config
+from odor_marl.core import STATUS, TRUNCATED, SearchCore
+
+RENDER_MODES = ("human", "rgb_array")
+
+
+class OdorSearchEnv(ParallelEnv, EzPickle):
+    """Odour-source search for ``robot_0 ... robot_{N-1}``; see ``SearchConfig`` for every option.
+
+    Observations and actions are float32 Boxes, identical for all robots; actions are clipped to
+    [-1, 1] (NaN or inf raise). Seeding only through ``reset(seed=...)``: the episode then uses exactly
+    that world seed (so it matches world ``seed`` of a batched ``SearchCore``); later resets without a
+    seed draw their seeds from a generator seeded by it.
+    """
+
+    metadata = {"render_modes": list(RENDER_MODES), "name": "odor_search_v0", "is_parallelizable": True,
+                "render_fps": 4}  # fmt: skip
+
+    def __init__(self, config: str | Path | SearchConfig | dict = "paper", render_mode: str | None = None,
+                 **overrides: Any) -> None:  # fmt: skip
+        EzPickle.__init__(self, config, render_mode, **overrides)
+        if render_mode is not None and render_mode not in RENDER_MODES:
+            raise ValueError(f"render_mode = {render_mode!r} is not one of {list(RENDER_MODES)} or None")
+        self.config = make_config(config, **overrides)
+        self.render_mode = render_mode
+        self.core = SearchCore(self.config, batch_size=1)
+        self.possible_agents = [f"robot_{i}" for i in range(self.config.n_robots)]
+        self.agents: list[str] = []
+        low, high = self.core.obs_bounds
+        size = self.config.action_size
+        self._obs_spaces = {a: Box(low, high, dtype=np.float32) for a in self.possible_agents}
+        self._act_spaces = {a: Box(-1.0, 1.0, (size,), dtype=np.float32) for a in self.possible_agents}
+        self.state_space = Box(*self.core.state_bounds(), dtype=np.float32)
+        self._index = {a: i for i, a in enumerate(self.possible_agents)}
+        self._seeder: np.random.Generator | None = None
+        self.episode_seed: int | None = None
+        self.trajectory: list[np.ndarray] = []
+        self._figure = None
+
+    def observation_space(self, agent: str) -> Box:
+        return self._obs_spaces[self._check_agent(agent)]
+
+    def action_space(self, agent: str) -> Box:
+        return self._act_spaces[self._check_agent(agent)]
+
+    def _check_agent(self, agent: str) -> str:
+        if agent not in self._index:
+            raise ValueError(f"unknown agent {agent!r}; agents are {self.possible_agents}")
+        return agent
+
+    # ----------------------------------------------------------------------------------------- reset
+    def reset(self, seed: int | None = None, options: dict | None = None) -> tuple[dict, dict]:
+        if seed is not None:
+            if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
+                raise ValueError(f"seed must be an integer >= 0, got {seed!r}")
+            self._seeder = np.random.default_rng(int(seed))
+            self.episode_seed = int(seed)
+        else:
+            if self._seeder is None:
+                self._seeder = np.random.default_rng()
+            self.episode_seed = int(self._seeder.integers(2**31))
+        obs = self.core.reset(self.episode_seed)[0]
+        self.agents = self.possible_agents[:]
+        self.trajectory = [self.core.pos[0].copy()]
+        infos = {a: self._info(i, final=False) for a, i in self._index.items()}
+        if self.render_mode == "human":
+            self.render()
+        return {a: obs[i] for a, i in self._index.items()}, infos
+
+    # ------------------------------------------------------------------------------------------ step
+    def step(self, actions: dict[str, Any]) -> tuple[dict, dict, dict, dict, dict]:
+        if not self.agents:
+            raise RuntimeError("the episode is over: call reset() first")
+        if not isinstance(actions, dict):
+            raise ValueError(f"actions must be a dict {{agent: action}}, got {type(actions).__name__}")
+        unknown = set(actions) - set(self.agents)
+        if unknown:
+            raise ValueError(f"actions for agents not in the episode: {sorted(unknown)}; agents are {self.agents}")
+        running = self.core.active[0]
+        missing = [a for a in self.agents if a not in actions and running[self._index[a]]]
+        if missing:
+            raise ValueError(f"missing actions for running agents {missing}")
+        size = self.config.action_size
+        full = np.zeros((1, self.config.n_robots, size))
+        for agent, action in actions.items():
+            a = np.asarray(action, dtype=float)
+            if a.shape != (size,):
+                raise ValueError(f"action of {agent} must have shape ({size},), got {a.shape}")
+            if not np.isfinite(a).all():
+                raise ValueError(f"action of {agent} is not finite: {a}")
+            full[0, self._index[agent]] = a
+        obs, reward, terminated, truncated = self.core.step(full)
+        obs, reward, terminated, truncated = obs[0], reward[0], terminated[0], truncated[0]
+        self.trajectory.append(self.core.pos[0].copy())
+        over = not self.core.active[0].any()
+        if self.config.frozen_agents:  # everyone stays until the episode is over, then all leave
+            status = self.core.status[0]
+            terminated = np.full_like(terminated, over) & (status != TRUNCATED)
+            truncated = np.full_like(truncated, over) & (status == TRUNCATED)
+            final = {a: over for a in self.agents}
+        else:
+            final = {a: bool(terminated[self._index[a]] or truncated[self._index[a]]) for a in self.agents}
+        out_obs, out_rew, out_term, out_trunc, out_info = {}, {}, {}, {}, {}
+        for agent in self.agents:
+            i = self._index[agent]
+            out_obs[agent] = obs[i]
+            out_rew[agent] = float(reward[i])
+            out_term[agent] = bool(terminated[i])
+            out_trunc[agent] = bool(truncated[i])
+            out_info[agent] = self._info(i, final=final[agent])
+        self.agents = [a for a in self.agents if not (out_term[a] or out_trunc[a])]
+        if self.render_mode == "human":
+            self.render()
+        return out_obs, out_rew, out_term, out_trunc, out_info
+
+    def _info(self, i: int, final: bool) -> dict[str, Any]:
+        c = self.core
+        info = {
+            "position": c.pos[0, i].copy(),
+            "heading": float(c.heading[0, i]),
+            "path_length": float(c.path[0, i]),
+            "steps": int(c.steps[0, i]),
+            "status": STATUS[c.status[0, i]],
+            "found_source": int(c.found_source[0, i]),
+            "reading": float(c.reading[0, i]),
+        }
+        if final:
+            straight, overhead = c.distance_overhead()
+            info["straight_line_distance"] = float(straight[0, i])
+            info["distance_overhead"] = float(overhead[0, i])
+        return info
+
+    def state(self) -> np.ndarray:
+        return self.core.state()[0]
+
+    # ------------------------------------------------------------------------------------- render
+    def render(self) -> np.ndarray | None:
+        if self.render_mode is None:
+            gymnasium.logger.warn("render() called without a render_mode; pass render_mode to the constructor")
+            return None
+        from odor_marl.rendering import render_frame, show_frame
+
+        frame = render_frame(self.core, np.array(self.trajectory))
+        if self.render_mode == "human":
+            self._figure = show_frame(frame, self._figure)
+            return None
+        return frame
+
+    def close(self) -> None:
+        if self._figure is not None:
+            import matplotlib.pyplot as plt
+
+            plt.close(self._figure)
+            self._figure = None
+
+
+def parallel_env(config: str | Path | SearchConfig | dict = "paper", render_mode: str | None = None,
+                 **overrides: Any) -> OdorSearchEnv:  # fmt: skip
+    """The N-robot, K-source search as a native PettingZoo ``ParallelEnv``.
+
+    ``config`` is a preset name (``odor_marl.config.PRESETS``), a ``SearchConfig``, a dict, or a path to a
+    YAML/JSON file; ``overrides`` replace single fields of ``SearchConfig`` or ``PlumeConfig``.
+    """
+    return OdorSearchEnv(config, render_mode=render_mode, **overrides)

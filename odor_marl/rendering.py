@@ -1,0 +1,78 @@
+"""Frames of a search episode (plume, wind, sources, robots with headings and trajectories) and video files."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+
+from odor_marl.core import SearchCore
+from odor_marl.plume.render import draw_plume
+
+_COLOURS = ("tab:blue", "tab:green", "tab:purple", "tab:orange", "tab:cyan", "tab:olive", "tab:pink", "tab:brown")
+
+
+def render_frame(core: SearchCore, trajectory: np.ndarray | None = None, world: int = 0, dpi: int = 80) -> np.ndarray:
+    """One H x W x 3 uint8 frame of world ``world``; ``trajectory`` (T, N, 2) are the positions so far."""
+    cfg = core.config
+    fig = Figure(figsize=(8, 4.6), dpi=dpi)
+    canvas = FigureCanvasAgg(fig)
+    ax = fig.add_subplot()
+    draw_plume(ax, core.plume, world, config=cfg.plume, resolution=0.2, success_radius=cfg.success_radius)
+    for n in range(core.n_robots):
+        colour = _COLOURS[n % len(_COLOURS)]
+        if trajectory is not None and len(trajectory) > 1:
+            ax.plot(trajectory[:, n, 0], trajectory[:, n, 1], color=colour, linewidth=1.2)
+        x, y = core.pos[world, n]
+        h = core.heading[world, n]
+        marker = "o" if core.active[world, n] else "x"
+        ax.plot(x, y, marker=marker, color=colour, markersize=6, zorder=4)
+        ax.arrow(x, y, 1.2 * np.cos(h), 1.2 * np.sin(h), color=colour, width=0.12, zorder=4, length_includes_head=True)
+    found = int((core.found_by[world] >= 0).sum())
+    ax.set_title(f"step {core.t}/{cfg.max_steps}   sources found {found}/{len(core.sources)}")
+    canvas.draw()
+    return np.asarray(canvas.buffer_rgba())[..., :3].copy()
+
+
+def show_frame(frame: np.ndarray, figure=None):
+    """Show a frame in a window (``render_mode="human"``); returns the figure to reuse."""
+    import matplotlib.pyplot as plt
+
+    if figure is None:
+        figure = plt.figure(figsize=(frame.shape[1] / 80, frame.shape[0] / 80), dpi=80)
+        figure.add_axes((0, 0, 1, 1)).set_axis_off()
+    ax = figure.axes[0]
+    ax.clear()
+    ax.set_axis_off()
+    ax.imshow(frame)
+    plt.pause(0.001)
+    return figure
+
+
+def save_video(frames: list[np.ndarray], path: str | Path, fps: float = 4.0) -> Path:
+    """Write frames to a GIF (Pillow) or, for ``.mp4``, an MP4 (needs the ``video`` extra: imageio-ffmpeg).
+
+    Written to a temporary file first, then renamed.
+    """
+    path = Path(path)
+    if not frames:
+        raise ValueError("no frames to write")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.stem + ".partial" + path.suffix)
+    if path.suffix.lower() == ".gif":
+        from PIL import Image
+
+        images = [Image.fromarray(f) for f in frames]
+        images[0].save(tmp, save_all=True, append_images=images[1:], duration=round(1000 / fps), loop=0)
+    elif path.suffix.lower() == ".mp4":
+        try:
+            import imageio.v3 as iio
+        except ImportError:
+            raise ValueError("writing .mp4 needs the video extra: pip install 'odor-marl[video]'") from None
+        iio.imwrite(tmp, np.stack(frames), fps=fps, codec="libx264", macro_block_size=8)
+    else:
+        raise ValueError(f"video path must end in .gif or .mp4, got {path.name}")
+    tmp.replace(path)
+    return path

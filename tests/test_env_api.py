@@ -1,0 +1,172 @@
+"""The env follows PettingZoo and Gymnasium to the letter, is deterministic, and rejects bad input."""
+
+from __future__ import annotations
+
+import json
+import pickle
+
+import gymnasium
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+from pettingzoo.test import api_test, parallel_api_test
+from pettingzoo.utils.conversions import parallel_to_aec
+
+import odor_marl
+from odor_marl import make_config, parallel_env
+
+PRESET_NAMES = ["paper", "paper_test", "multi_4x2", "multi_8x3"]
+
+
+@pytest.mark.parametrize("frozen", [False, True])
+@pytest.mark.parametrize("name", PRESET_NAMES)
+def test_parallel_api(name, frozen):
+    env = parallel_env(name, frozen_agents=frozen)
+    parallel_api_test(env, num_cycles=200)
+    assert env.observation_space("robot_0").dtype == np.float32
+    assert all(np.isfinite(env.observation_space(a).low).all() for a in env.possible_agents)
+    assert all(np.isfinite(env.observation_space(a).high).all() for a in env.possible_agents)
+    assert env.observation_space("robot_0") == env.observation_space(env.possible_agents[-1])
+
+
+@pytest.mark.parametrize("name", ["paper", "multi_4x2"])
+def test_aec_api(name):
+    api_test(parallel_to_aec(parallel_env(name)), num_cycles=100)
+
+
+def test_gymnasium_env_passes_the_checker():
+    env = gymnasium.make("odor_marl/PlumeSearch-v0", config="paper_test")
+    check_env(env.unwrapped)
+    obs, info = env.reset(seed=3)
+    assert env.observation_space.contains(obs) and info["status"] == "running"
+
+
+def _rollout(env, seed: int, action_seed: int = 0) -> list:
+    """Whole episode with actions from a seeded generator: every observation, reward, flag and info."""
+    rng = np.random.default_rng(action_seed)
+    obs, infos = env.reset(seed=seed)
+    record = [(obs, infos)]
+    while env.agents:
+        actions = {a: rng.uniform(-1, 1, env.action_space(a).shape).astype(np.float32) for a in env.agents}
+        record.append(env.step(actions))
+    return record
+
+
+def _same(a, b) -> bool:
+    if isinstance(a, dict):
+        return a.keys() == b.keys() and all(_same(a[k], b[k]) for k in a)
+    if isinstance(a, list | tuple):
+        return len(a) == len(b) and all(_same(x, y) for x, y in zip(a, b, strict=True))
+    if isinstance(a, np.ndarray):
+        return np.array_equal(a, b, equal_nan=True)
+    return a == b or (isinstance(a, float) and np.isnan(a) and np.isnan(b))
+
+
+@pytest.mark.parametrize("name", ["paper", "multi_4x2"])
+def test_whole_episodes_are_deterministic(name):
+    env = parallel_env(name)
+    first, again, other = _rollout(env, 5), _rollout(env, 5), _rollout(env, 6)
+    assert len(first) > 2 and _same(first, again)
+    assert not _same(first, other)
+    # A fresh env and resets without a seed continue the same seeded sequence.
+    env2 = parallel_env(name)
+    env.reset(seed=11)
+    env2.reset(seed=11)
+    assert _same(_rollout_unseeded(env), _rollout_unseeded(env2))
+
+
+def _rollout_unseeded(env) -> list:
+    out = []
+    for _ in range(2):
+        obs, _ = env.reset()
+        out.append(obs)
+    return out
+
+
+def test_out_of_range_actions_are_clipped():
+    a, b = parallel_env("paper"), parallel_env("paper")
+    a.reset(seed=1)
+    b.reset(seed=1)
+    for _ in range(10):
+        if not a.agents:
+            break
+        ra = a.step({"robot_0": np.array([5.0, -7.0, 1.0])})
+        rb = b.step({"robot_0": np.array([1.0, -1.0, 1.0])})
+        assert _same(ra, rb)
+
+
+def test_bad_actions_name_the_problem():
+    env = parallel_env("multi_4x2")
+    env.reset(seed=0)
+    good = {a: np.zeros(3) for a in env.agents}
+    with pytest.raises(ValueError, match="robot_9"):
+        env.step({**good, "robot_9": np.zeros(3)})
+    with pytest.raises(ValueError, match="missing actions.*robot_3"):
+        env.step({a: v for a, v in good.items() if a != "robot_3"})
+    with pytest.raises(ValueError, match=r"robot_1 must have shape \(3,\)"):
+        env.step({**good, "robot_1": np.zeros(2)})
+    for bad in (np.nan, np.inf):
+        with pytest.raises(ValueError, match="robot_2 is not finite"):
+            env.step({**good, "robot_2": np.array([0.0, bad, 0.0])})
+    with pytest.raises(ValueError, match="dict"):
+        env.step([np.zeros(3)] * 4)
+    with pytest.raises(ValueError, match="unknown agent"):
+        env.observation_space("robot_7")
+    env.step(good)  # the failed calls changed nothing
+    assert env.core.t == 1
+
+
+def test_bad_config_names_the_problem(tmp_path):
+    with pytest.raises(ValueError, match="not a preset"):
+        parallel_env("papr")
+    with pytest.raises(ValueError, match="unknown config field 'n_robot'"):
+        parallel_env("paper", n_robot=2)
+    with pytest.raises(ValueError, match="n_robots"):
+        parallel_env("paper", n_robots=0)
+    with pytest.raises(ValueError, match="success_radius"):
+        parallel_env("paper", start_x=(6.0, 8.0), start_y=(-1.0, 1.0))
+    with pytest.raises(ValueError, match="neighbours"):
+        parallel_env("paper", observations=("concentration", "neighbours"))
+    with pytest.raises(ValueError, match="render_mode"):
+        parallel_env("paper", render_mode="ascii")
+    with pytest.raises(ValueError, match="does not exist"):
+        parallel_env(tmp_path / "missing.yaml")
+
+
+def test_config_from_files_and_overrides(tmp_path):
+    (tmp_path / "c.yaml").write_text("base: multi_4x2\nmax_steps: 30\nplume:\n  noise_gain: 2.0\n")
+    cfg = make_config(tmp_path / "c.yaml", wind_speed=0.5)
+    assert cfg.n_robots == 4 and cfg.max_steps == 30
+    assert cfg.plume.noise_gain == 2.0 and cfg.plume.wind_speed == 0.5 and cfg.plume.n_sources == 2
+    (tmp_path / "c.json").write_text(json.dumps(cfg.to_dict()))
+    assert make_config(tmp_path / "c.json") == cfg
+    assert make_config(cfg.to_dict()) == cfg
+
+
+def test_env_is_picklable():
+    env = parallel_env("multi_4x2", max_steps=20)
+    clone = pickle.loads(pickle.dumps(env))
+    assert clone.config == env.config
+    assert _same(_rollout(clone, 2), _rollout(env, 2))
+
+
+def test_state_is_in_the_state_space():
+    env = parallel_env("multi_8x3")
+    env.reset(seed=0)
+    for _ in range(5):
+        assert env.state_space.contains(env.state())
+        env.step({a: env.action_space(a).sample() for a in env.agents})
+
+
+def test_gymnasium_make_registered_on_import():
+    assert "odor_marl/PlumeSearch-v0" in gymnasium.registry
+    env = gymnasium.make("odor_marl/PlumeSearch-v0", config="paper", max_steps=5)
+    env.reset(seed=0)
+    done = False
+    while not done:
+        _, _, term, trunc, info = env.step(env.action_space.sample())
+        done = term or trunc
+    assert "distance_overhead" in info
+    with pytest.raises(ValueError, match="single-robot"):
+        gymnasium.make("odor_marl/PlumeSearch-v0", config="multi_4x2")
+    assert odor_marl.__version__
