@@ -2,7 +2,8 @@
 
     python scripts/bench_env.py            # ~1 minute on a 2-core machine
 
-Episodes use random actions; an episode's time includes its reset (the 45 s plume warm-up). Also the
+Episodes use random actions (and one row a robot that stands still, so every episode runs its full 60
+steps); an episode's time includes its reset (the 45 s plume warm-up). Also the
 batched core at B = 200 worlds, which the evaluator and trainers use. Medians over the repeats.
 Writes results/bench_env.json.
 """
@@ -22,9 +23,10 @@ import numpy as np
 from odor_marl import SearchCore, make_config, parallel_env
 
 
-def bench_env(name: str, episodes: int) -> dict:
-    env = parallel_env(name)
+def bench_env(name: str, episodes: int, **overrides) -> dict:
+    env = parallel_env(name, **overrides)
     rng = np.random.default_rng(0)
+    size = env.config.action_size
     resets, episode_s, step_s, steps = [], [], [], []
     for ep in range(episodes):
         start = time.perf_counter()
@@ -33,7 +35,10 @@ def bench_env(name: str, episodes: int) -> dict:
         n = 0
         t0 = time.perf_counter()
         while env.agents:
-            env.step({a: rng.uniform(-1, 1, 3) for a in env.agents})
+            if overrides:  # the full-length case: direct model, no turn, step 0 (the robot never leaves)
+                env.step({a: np.array([0.0, -1.0]) for a in env.agents})
+            else:
+                env.step({a: rng.uniform(-1, 1, size) for a in env.agents})
             n += 1
         step_s.append((time.perf_counter() - t0) / n)
         episode_s.append(time.perf_counter() - start)
@@ -67,6 +72,7 @@ def main() -> None:
     parser.add_argument("--out", default="results/bench_env.json")
     args = parser.parse_args()
     envs = [bench_env(name, args.episodes) for name in ("paper", "multi_8x3")]
+    envs.append({**bench_env("paper", args.episodes, action_model="direct"), "preset": "paper, 60 full steps"})
     core = bench_core("paper", 200, 20)
     print("| preset | robots | reset | env steps/s | episode incl. reset (median) | mean steps |")
     print("|---|---|---|---|---|---|")
