@@ -3,12 +3,12 @@
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import time
 from dataclasses import replace
 from pathlib import Path
 
+from odor_marl.io import write_json
 from odor_marl.plume.config import NOISE_INTEGRATIONS, PlumeConfig
 
 
@@ -19,7 +19,7 @@ def _plume(args: argparse.Namespace) -> int:
     config = replace(PlumeConfig(), noise_integration=args.noise)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    (out / "config.json").write_text(json.dumps({"seed": args.seed, "plume": config.to_dict()}, indent=2))
+    write_json(out / "config.json", {"seed": args.seed, "plume": config.to_dict()})
     plume = FilamentPlume(config)
     t0 = time.perf_counter()
     plume.reset(seed=args.seed)

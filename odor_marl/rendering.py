@@ -9,6 +9,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from odor_marl.core import SearchCore
+from odor_marl.io import atomic_path
 from odor_marl.plume.render import draw_plume
 
 _COLOURS = ("tab:blue", "tab:green", "tab:purple", "tab:orange", "tab:cyan", "tab:olive", "tab:pink", "tab:brown")
@@ -59,20 +60,19 @@ def save_video(frames: list[np.ndarray], path: str | Path, fps: float = 4.0) -> 
     path = Path(path)
     if not frames:
         raise ValueError("no frames to write")
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.stem + ".partial" + path.suffix)
-    if path.suffix.lower() == ".gif":
-        from PIL import Image
-
-        images = [Image.fromarray(f) for f in frames]
-        images[0].save(tmp, save_all=True, append_images=images[1:], duration=round(1000 / fps), loop=0)
-    elif path.suffix.lower() == ".mp4":
-        try:
-            import imageio.v3 as iio
-        except ImportError:
-            raise ValueError("writing .mp4 needs the video extra: pip install 'odor-marl[video]'") from None
-        iio.imwrite(tmp, np.stack(frames), fps=fps, codec="libx264", macro_block_size=8)
-    else:
+    suffix = path.suffix.lower()
+    if suffix not in (".gif", ".mp4"):
         raise ValueError(f"video path must end in .gif or .mp4, got {path.name}")
-    tmp.replace(path)
+    with atomic_path(path) as tmp:
+        if suffix == ".gif":
+            from PIL import Image
+
+            images = [Image.fromarray(f) for f in frames]
+            images[0].save(tmp, save_all=True, append_images=images[1:], duration=round(1000 / fps), loop=0)
+        else:
+            try:
+                import imageio.v3 as iio
+            except ImportError:
+                raise ValueError("writing .mp4 needs the video extra: pip install 'odor-marl[video]'") from None
+            iio.imwrite(tmp, np.stack(frames), fps=fps, codec="libx264", macro_block_size=8)
     return path

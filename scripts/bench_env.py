@@ -11,16 +11,15 @@ Writes results/bench_env.json.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import platform
 import statistics
 import time
-from pathlib import Path
 
 import numpy as np
 
 from odor_marl import SearchCore, make_config, parallel_env
+from odor_marl.io import write_json
 
 
 def bench_env(name: str, episodes: int, **overrides) -> dict:
@@ -81,12 +80,8 @@ def main() -> None:
               f"| {r['episode_s']:.3f} s | {r['mean_episode_steps']:.0f} |")  # fmt: skip
     print(f"\nbatched core, {core['preset']}, B = {core['batch']}: reset {core['reset_s']:.2f} s, "
           f"{core['world_steps_per_s']:.0f} world-steps/s")  # fmt: skip
-    out = Path(args.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
     machine = {"platform": platform.platform(), "cpus": os.cpu_count(), "python": platform.python_version()}
-    tmp = out.with_suffix(".partial")
-    tmp.write_text(json.dumps({"machine": machine, "envs": envs, "core": core}, indent=2))
-    tmp.replace(out)
+    write_json(args.out, {"machine": machine, "envs": envs, "core": core})
 
 
 if __name__ == "__main__":

@@ -15,16 +15,15 @@ from __future__ import annotations
 import argparse
 import cProfile
 import io
-import json
 import os
 import platform
 import pstats
 import statistics
 import time
-from pathlib import Path
 
 from pompy_reference import SETTINGS, make_models
 
+from odor_marl.io import write_json
 from odor_marl.plume import FilamentPlume, PlumeConfig
 
 
@@ -107,14 +106,8 @@ def main() -> None:
         profile_text = buf.getvalue()
         print(profile_text)
 
-    out = Path(args.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
     machine = {"platform": platform.platform(), "cpus": os.cpu_count(), "python": platform.python_version()}
-    tmp = out.with_suffix(".partial")
-    tmp.write_text(
-        json.dumps({"machine": machine, "args": vars(args), "rows": rows, "profile": profile_text}, indent=2)
-    )
-    tmp.replace(out)
+    write_json(args.out, {"machine": machine, "args": vars(args), "rows": rows, "profile": profile_text})
 
 
 if __name__ == "__main__":

@@ -26,10 +26,7 @@ from __future__ import annotations
 
 import argparse
 import copy
-import json
-import os
 import sys
-import tempfile
 import time
 from importlib import metadata
 from pathlib import Path
@@ -40,9 +37,11 @@ from pompy.models import PlumeModel, Rectangle, WindModel
 from pompy.processors import ConcentrationValueCalculator
 
 try:
+    from odor_marl.io import write_json
     from odor_marl.plume.stats import PROBES, WIND_PROBE, plume_statistics
 except ImportError:  # package not installed: use the repository checkout
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+    from odor_marl.io import write_json
     from odor_marl.plume.stats import PROBES, WIND_PROBE, plume_statistics
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
@@ -182,12 +181,7 @@ def main(argv: list[str] | None = None) -> None:
             print(f"{variant} seed {seed}: {run['wall_s']:.1f} s, stats {run['stats']}", flush=True)
         result["variants"][variant] = {"seeds": list(args.seeds), "runs": runs}
 
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    with tempfile.NamedTemporaryFile("w", dir=args.out.parent, suffix=".tmp", delete=False) as f:
-        json.dump(result, f, indent=2, allow_nan=False)
-        f.write("\n")
-    os.chmod(f.name, 0o644)  # NamedTemporaryFile creates 0600
-    os.replace(f.name, args.out)
+    write_json(args.out, result)
     print(f"wrote {args.out}")
 
 

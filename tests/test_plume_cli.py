@@ -23,7 +23,21 @@ def test_plume_command_writes_png_gif_and_config(tmp_path):
     assert gif.n_frames == 5  # 2 s at one frame per 0.4 s
     saved = json.loads((tmp_path / "config.json").read_text())
     assert saved["seed"] == 3 and PlumeConfig(**saved["plume"]) == PlumeConfig()
-    assert not list(tmp_path.glob("*.partial*"))
+    assert not [p for p in tmp_path.iterdir() if "partial" in p.name]
+
+
+def test_atomic_writes_leave_the_old_file_on_failure(tmp_path):
+    from odor_marl.io import atomic_path, write_json
+
+    target = write_json(tmp_path / "r.json", {"a": 1})
+    try:
+        with atomic_path(target) as tmp:
+            tmp.write_text("half a fi")
+            raise KeyboardInterrupt
+    except KeyboardInterrupt:
+        pass
+    assert json.loads(target.read_text()) == {"a": 1}
+    assert [p.name for p in tmp_path.iterdir()] == ["r.json"]
 
 
 def test_warm_start_reaches_the_steady_puff_count():

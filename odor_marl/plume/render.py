@@ -12,6 +12,7 @@ import numpy as np  # noqa: E402
 from matplotlib.animation import FuncAnimation, PillowWriter  # noqa: E402
 from matplotlib.colors import LogNorm  # noqa: E402
 
+from odor_marl.io import atomic_path  # noqa: E402
 from odor_marl.plume.config import PlumeConfig  # noqa: E402
 from odor_marl.plume.filament import FilamentPlume  # noqa: E402
 from odor_marl.plume.protocol import PlumeModel  # noqa: E402
@@ -107,21 +108,15 @@ def save_animation(
         return [artists["image"], artists["quiver"], title]
 
     anim = FuncAnimation(fig, frame, frames=round(seconds / frame_dt), blit=False)
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.stem + ".partial" + path.suffix)
-    anim.save(tmp, writer=PillowWriter(fps=4 / frame_dt))
+    with atomic_path(path) as tmp:
+        anim.save(tmp, writer=PillowWriter(fps=4 / frame_dt))
     plt.close(fig)
-    tmp.replace(path)
-    return path
+    return Path(path)
 
 
 def _save(fig: plt.Figure, path: str | Path) -> Path:
-    """Save atomically (temporary file, then rename)."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.stem + ".partial" + path.suffix)
-    fig.savefig(tmp, bbox_inches="tight")
+    """Save a figure atomically and close it."""
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, bbox_inches="tight")
     plt.close(fig)
-    tmp.replace(path)
-    return path
+    return Path(path)
