@@ -1,1 +1,22 @@
-"""Classic odour-search controllers, the Fuzzy Levy Taxis teacher among them (issue 4)."""
+"""Classic odour-search controllers, the Fuzzy Levy Taxis teacher among them.
+
+Every controller follows ``odor_marl.controllers.Controller``: what the robots sense in, actions out,
+for B worlds x N robots at once.
+"""
+
+from baselines.chemotaxis import Chemotaxis
+from baselines.fuzzy_levy_taxis import FuzzyLevyTaxis
+from baselines.levy_walk import LevyWalk
+from baselines.random_walk import RandomWalk
+from baselines.surge_cast import SurgeCast
+
+#: Name -> class, as the command line names them.
+CONTROLLERS = {
+    "teacher": FuzzyLevyTaxis,
+    "levy_walk": LevyWalk,
+    "random_walk": RandomWalk,
+    "chemotaxis": Chemotaxis,
+    "surge_cast": SurgeCast,
+}
+
+__all__ = ["CONTROLLERS", "Chemotaxis", "FuzzyLevyTaxis", "LevyWalk", "RandomWalk", "SurgeCast"]

@@ -52,6 +52,39 @@ def _episode(args: argparse.Namespace) -> int:
     return 0
 
 
+def _evaluate(args: argparse.Namespace) -> int:
+    from baselines import CONTROLLERS
+    from odor_marl.config import make_config
+    from odor_marl.evaluation import evaluate, paired_test, save_results
+
+    unknown = [p for p in args.policies if p not in CONTROLLERS]
+    if unknown:
+        raise SystemExit(f"unknown policies {unknown}; choose from {sorted(CONTROLLERS)}")
+    config = make_config(args.config)
+    t0 = time.perf_counter()
+    results, raw = evaluate({p: CONTROLLERS[p]() for p in args.policies}, config, args.trials, args.seed)
+    print(f"{args.trials} trials per policy on {args.config}, seeds {args.seed}..{args.seed + args.trials - 1}: "
+          f"{time.perf_counter() - t0:.1f} s")  # fmt: skip
+    print("| policy | success (95 % CI) | steps, median [q1, q3] | distance overhead, median [q1, q3] |")
+    print("|---|---|---|---|")
+    for name, m in results.items():
+        lo, hi = m["success_ci"]
+        st, ov = m["steps"], m["distance_overhead"]
+        print(f"| {name} | {m['success_rate']:.1%} ({lo:.1%}-{hi:.1%}) | {st['median']:.0f} [{st['q1']:.0f}, "
+              f"{st['q3']:.0f}] | {ov['median']:.2f} [{ov['q1']:.2f}, {ov['q3']:.2f}] |")  # fmt: skip
+    if len(args.policies) > 1:
+        first = args.policies[0]
+        for other in args.policies[1:]:
+            test = paired_test(raw[first], raw[other])
+            print(
+                f"{first} vs {other}: McNemar p = {test['success_p_value']:.2g} "
+                f"({test['only_first_succeeded']} trials only {first}, {test['only_second_succeeded']} only {other})"
+            )
+    folder = save_results(args.out, results, raw, config, args.seed)
+    print(f"wrote {folder}/metrics.json and trials.csv")
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="odor-marl", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -71,6 +104,13 @@ def main(argv: list[str] | None = None) -> int:
     e.add_argument("--seed", type=int, default=0)
     e.add_argument("--out", default="results/episode.gif", help=".gif or .mp4 (default: %(default)s)")
     e.set_defaults(func=_episode)
+    v = sub.add_parser("evaluate", help="Monte Carlo test of controllers with common random numbers")
+    v.add_argument("--config", default="paper_test", help="preset name or YAML/JSON file (default: %(default)s)")
+    v.add_argument("--policies", nargs="+", default=["teacher", "levy_walk", "random_walk", "chemotaxis", "surge_cast"])
+    v.add_argument("--trials", type=int, default=200)
+    v.add_argument("--seed", type=int, default=0)
+    v.add_argument("--out", default="results/evaluate")
+    v.set_defaults(func=_evaluate)
     args = parser.parse_args(argv)
     return args.func(args)
 

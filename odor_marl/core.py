@@ -72,6 +72,7 @@ class SearchCore:
         self.status = np.full((b, n), RUNNING, dtype=np.int8)
         self.found_source = np.full((b, n), -1, dtype=np.int64)  # which source a robot found
         self.found_by = np.full((b, len(self.sources)), -1, dtype=np.int64)  # which robot found a source
+        self.found_step = np.full((b, len(self.sources)), -1, dtype=np.int64)  # at which step
         self.t = 0
         self.reading = self._sense()
         self.prev_reading = self.reading.copy()
@@ -117,6 +118,7 @@ class SearchCore:
         first_robot = np.argmax(near, axis=1)  # (B, K)
         newly = near.any(axis=1) & (self.found_by < 0)
         self.found_by = np.where(newly, first_robot, self.found_by)
+        self.found_step = np.where(newly, self.t, self.found_step)
         self.found_source = np.where(reached, np.argmax(near, axis=-1), self.found_source)
         p = cfg.plume
         x, y = self.pos[..., 0], self.pos[..., 1]

@@ -1,0 +1,164 @@
+"""Monte Carlo evaluation on the batched core, with common random numbers.
+
+``evaluate(policies, config, trials=200, seed=0)`` runs every trial of a policy at once (B = trials
+worlds). Trial i uses world seed ``seed + i`` for every policy, so all policies meet the same plume
+realisation and the same start in trial i (the plume does not depend on the robots), and two policies
+can be compared trial by trial (``paired_test``).
+
+Metrics follow the paper: success rate (Wilson 95 % interval); steps of the successful trials and their
+distance overhead (travelled distance / straight-line distance from start to stop), each as median,
+quartiles and mean with a 95 % t-interval; plus time to source (s). With several robots or sources also
+the fraction of sources found, the steps to the first and to the last source, and success per robot.
+"""
+
+from __future__ import annotations
+
+import csv
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from scipy import stats
+from tqdm.auto import tqdm
+
+from odor_marl.config import SearchConfig, make_config
+from odor_marl.controllers import Controller, Sensed
+from odor_marl.core import FOUND, SearchCore
+from odor_marl.io import atomic_path, write_json
+
+
+@dataclass
+class Trials:
+    """Raw outcome of B trials of one policy: arrays (B, N) per robot, (B, K) per source."""
+
+    seeds: np.ndarray
+    status: np.ndarray
+    steps: np.ndarray
+    path: np.ndarray
+    straight: np.ndarray
+    found_by: np.ndarray
+    found_step: np.ndarray
+    trajectory: np.ndarray | None  # (T + 1, B, N, 2) when recorded
+
+    @property
+    def success(self) -> np.ndarray:
+        """(B,) a trial succeeds when every source is found (N = K = 1: the robot reached the source)."""
+        return (self.found_by >= 0).all(axis=1)
+
+
+def run_trials(
+    controller: Controller, config: SearchConfig, trials: int, seed: int = 0, record: bool = False,
+    progress: bool = False,
+) -> Trials:  # fmt: skip
+    """All trials of one controller at once on a ``SearchCore`` of B = trials worlds."""
+    config = replace(config, action_model=controller.action_model)
+    core = SearchCore(config, batch_size=trials)
+    seeds = seed + np.arange(trials)
+    obs = core.reset(seed=seeds)
+    controller.reset(trials, config.n_robots)
+    path = [core.pos.copy()] if record else None
+    bar = tqdm(total=config.max_steps, desc=type(controller).__name__, disable=not progress, leave=False)
+    while core.active.any():
+        obs, *_ = core.step(controller.act(obs, Sensed.from_core(core)))
+        if record:
+            path.append(core.pos.copy())
+        bar.update()
+    bar.close()
+    straight, _ = core.distance_overhead()
+    return Trials(seeds, core.status.copy(), core.steps.copy(), core.path.copy(), straight, core.found_by.copy(),
+                  core.found_step.copy(), np.array(path) if record else None)  # fmt: skip
+
+
+def wilson_interval(successes: int, n: int, z: float = 1.96) -> tuple[float, float]:
+    """Wilson score interval of a binomial proportion."""
+    if n == 0:
+        return (0.0, 1.0)
+    p = successes / n
+    centre = (p + z**2 / (2 * n)) / (1 + z**2 / n)
+    half = z / (1 + z**2 / n) * np.sqrt(p * (1 - p) / n + z**2 / (4 * n**2))
+    return (float(max(0.0, centre - half)), float(min(1.0, centre + half)))
+
+
+def describe(values: np.ndarray) -> dict[str, float]:
+    """Median, quartiles, mean and its 95 % t-interval (NaN where there are too few values)."""
+    v = np.asarray(values, dtype=float)
+    v = v[np.isfinite(v)]
+    if v.size == 0:
+        return {k: float("nan") for k in ("n", "median", "q1", "q3", "mean", "mean_low", "mean_high")} | {"n": 0}
+    half = stats.t.ppf(0.975, v.size - 1) * v.std(ddof=1) / np.sqrt(v.size) if v.size > 1 else float("nan")
+    q1, med, q3 = np.percentile(v, [25, 50, 75])
+    return {"n": int(v.size), "median": float(med), "q1": float(q1), "q3": float(q3), "mean": float(v.mean()),
+            "mean_low": float(v.mean() - half), "mean_high": float(v.mean() + half)}  # fmt: skip
+
+
+def metrics(trials: Trials, config: SearchConfig) -> dict[str, Any]:
+    """The paper's metrics (and the multi-robot ones) of one policy's trials."""
+    ok = trials.success
+    n = ok.size
+    # Per successful trial: the robot that found the (last) source, its steps and overhead.
+    last = np.argmax(trials.found_step, axis=1)
+    finder = trials.found_by[np.arange(n), last]
+    rows = np.arange(n)[ok]
+    steps = trials.steps[rows, finder[ok]]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        overhead = trials.path[rows, finder[ok]] / trials.straight[rows, finder[ok]]
+    k = int(ok.sum())
+    out = {
+        "trials": n,
+        "success_rate": k / n,
+        "success_ci": wilson_interval(k, n),
+        "steps": describe(steps),
+        "distance_overhead": describe(overhead),
+        "time_to_source_s": describe(steps * config.step_duration),
+    }
+    if config.n_robots > 1 or trials.found_by.shape[1] > 1:
+        found = trials.found_by >= 0
+        first = np.where(found, trials.found_step, np.inf).min(axis=1)
+        out["sources_found_fraction"] = float(found.mean())
+        out["steps_to_first_source"] = describe(first)
+        out["steps_to_all_sources"] = describe(np.where(ok, trials.found_step.max(axis=1), np.inf))
+        out["robot_success_rate"] = float((trials.status == FOUND).mean())
+    return out
+
+
+def paired_test(a: Trials, b: Trials) -> dict[str, float]:
+    """Compare two policies on the same trials: McNemar's exact test on success, Wilcoxon on the steps of
+    the trials both solved (N = 1)."""
+    if not np.array_equal(a.seeds, b.seeds):
+        raise ValueError("paired_test needs both policies evaluated on the same trial seeds")
+    sa, sb = a.success, b.success
+    only_a, only_b = int((sa & ~sb).sum()), int((~sa & sb).sum())
+    p_success = stats.binomtest(only_a, only_a + only_b, 0.5).pvalue if only_a + only_b else 1.0
+    both = sa & sb
+    out = {"only_first_succeeded": only_a, "only_second_succeeded": only_b, "success_p_value": float(p_success),
+           "both_succeeded": int(both.sum())}  # fmt: skip
+    if both.sum() >= 10:
+        da, db = a.steps[both, 0], b.steps[both, 0]
+        out["steps_p_value"] = float(stats.wilcoxon(da, db).pvalue) if np.any(da != db) else 1.0
+    return out
+
+
+def evaluate(
+    policies: dict[str, Controller], config: str | SearchConfig = "paper_test", trials: int = 200, seed: int = 0,
+    progress: bool = True,
+) -> tuple[dict[str, dict], dict[str, Trials]]:  # fmt: skip
+    """Metrics and raw trials of every policy, all on trial seeds seed, ..., seed + trials - 1."""
+    config = make_config(config)
+    raw = {name: run_trials(c, config, trials, seed, progress=progress) for name, c in policies.items()}
+    return {name: metrics(t, config) for name, t in raw.items()}, raw
+
+
+def save_results(folder: str | Path, results: dict[str, dict], raw: dict[str, Trials], config: SearchConfig,
+                 seed: int) -> Path:  # fmt: skip
+    """``metrics.json`` (with the resolved config and seed) and ``trials.csv`` (one row per policy and trial)."""
+    folder = Path(folder)
+    write_json(folder / "metrics.json", {"config": config.to_dict(), "seed": seed, "metrics": results})
+    with atomic_path(folder / "trials.csv") as tmp, tmp.open("w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["policy", "trial", "seed", "success", "steps", "path_length", "straight_line", "status"])
+        for name, t in raw.items():
+            for i in range(t.seeds.size):
+                w.writerow([name, i, int(t.seeds[i]), int(t.success[i]), int(t.steps[i, 0]), f"{t.path[i, 0]:.4f}",
+                            f"{t.straight[i, 0]:.4f}", int(t.status[i, 0])])  # fmt: skip
+    return folder

@@ -1,0 +1,96 @@
+"""The Monte Carlo evaluator: metric arithmetic, common random numbers, agreement with the env."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from baselines import CONTROLLERS, FuzzyLevyTaxis, LevyWalk, SurgeCast
+from odor_marl import make_config, parallel_env
+from odor_marl.controllers import env_actions
+from odor_marl.evaluation import Trials, describe, evaluate, metrics, paired_test, run_trials, wilson_interval
+
+
+def _trials(paths: list[np.ndarray], success: list[bool]) -> Trials:
+    """Hand-made single-robot trials from polylines (start first)."""
+    n = len(paths)
+    length = np.array([[np.linalg.norm(np.diff(p, axis=0), axis=1).sum()] for p in paths])
+    straight = np.array([[np.linalg.norm(p[-1] - p[0])] for p in paths])
+    steps = np.array([[len(p) - 1] for p in paths])
+    found = np.array([[0] if s else [-1] for s in success])
+    return Trials(np.arange(n), np.where(found >= 0, 1, 3), steps, length, straight, found,
+                  np.where(found >= 0, steps, -1), None)  # fmt: skip
+
+
+def test_overhead_of_straight_and_zigzag_paths():
+    straight = np.array([[20.0, 0.0], [15.0, 0.0], [10.0, 0.0], [5.0, 0.0]])
+    zigzag = np.array([[20.0, 0.0], [17.0, 4.0], [14.0, 0.0], [11.0, 4.0], [8.0, 0.0]])  # legs of 5 m
+    m = metrics(_trials([straight, zigzag, straight], [True, True, False]), make_config("paper"))
+    assert m["success_rate"] == pytest.approx(2 / 3)
+    assert m["distance_overhead"]["n"] == 2
+    # Straight path: overhead 1; zigzag: 4 legs of 5 m over 12 m of net progress = 20 / 12.
+    assert sorted([m["distance_overhead"]["q1"], m["distance_overhead"]["q3"]]) == pytest.approx(
+        [1 + 0.25 * (20 / 12 - 1), 1 + 0.75 * (20 / 12 - 1)]
+    )
+    assert m["distance_overhead"]["mean"] == pytest.approx((1 + 20 / 12) / 2)
+    assert m["steps"]["median"] == 3.5 and m["time_to_source_s"]["median"] == 3.5
+
+
+def test_wilson_interval_and_describe_known_values():
+    lo, hi = wilson_interval(85, 100)
+    assert lo == pytest.approx(0.7672, abs=1e-3) and hi == pytest.approx(0.9069, abs=1e-3)
+    assert wilson_interval(0, 50)[0] == 0.0 and wilson_interval(50, 50)[1] == 1.0
+    d = describe(np.array([1.0, 2.0, 3.0, 4.0, np.inf]))
+    assert d["n"] == 4 and d["median"] == 2.5 and d["mean"] == 2.5
+    assert d["mean_low"] == pytest.approx(2.5 - 3.182446 * np.std([1, 2, 3, 4], ddof=1) / 2, rel=1e-5)
+
+
+def test_common_random_numbers():
+    cfg = make_config("paper_test")
+    a = run_trials(FuzzyLevyTaxis(), cfg, 16, seed=5, record=True)
+    b = run_trials(FuzzyLevyTaxis(), cfg, 16, seed=5, record=True)
+    c = run_trials(LevyWalk(), cfg, 16, seed=5, record=True)
+    d = run_trials(SurgeCast(), cfg, 16, seed=5, record=True)  # another action model, same starts
+    assert np.array_equal(a.trajectory, b.trajectory) and np.array_equal(a.status, b.status)
+    assert np.array_equal(a.trajectory[0], c.trajectory[0]) and np.array_equal(a.trajectory[0], d.trajectory[0])
+    assert not np.array_equal(a.trajectory[-1], c.trajectory[-1])
+
+
+@pytest.mark.parametrize("name", ["teacher", "surge_cast"])
+def test_batched_evaluation_equals_the_env_trial_by_trial(name):
+    cfg = make_config("paper_test")
+    batched = run_trials(CONTROLLERS[name](), cfg, 5, seed=40, record=True)
+    controller = CONTROLLERS[name]()
+    for i in range(5):
+        env = parallel_env(cfg, action_model=controller.action_model)
+        env.reset(seed=40 + i)
+        controller.reset(1, 1)
+        positions = [env.core.pos[0, 0].copy()]
+        while env.agents:
+            _, _, _, _, info = env.step(env_actions(env, controller))
+            positions.append(env.core.pos[0, 0].copy())
+        steps = batched.steps[i, 0]
+        np.testing.assert_array_equal(np.array(positions), batched.trajectory[: steps + 1, i, 0])
+        assert info["robot_0"]["steps"] == steps
+        assert (info["robot_0"]["status"] == "found_source") == batched.success[i]
+
+
+def test_teacher_beats_the_levy_walk_null_model():
+    results, raw = evaluate({"teacher": FuzzyLevyTaxis(), "null": LevyWalk()}, "paper_test", trials=100, seed=0,
+                            progress=False)  # fmt: skip
+    test = paired_test(raw["teacher"], raw["null"])
+    assert results["teacher"]["success_ci"][0] > results["null"]["success_ci"][1]
+    assert test["success_p_value"] < 1e-6 and test["only_first_succeeded"] > test["only_second_succeeded"]
+
+
+def test_multi_robot_metrics():
+    results, _ = evaluate({"surge_cast": SurgeCast()}, "multi_4x2", trials=8, seed=0, progress=False)
+    m = results["surge_cast"]
+    assert 0.0 <= m["sources_found_fraction"] <= 1.0 and 0.0 <= m["robot_success_rate"] <= 1.0
+    assert m["steps_to_first_source"]["n"] >= m["steps_to_all_sources"]["n"]
+
+
+def test_paired_test_needs_the_same_trials():
+    cfg = make_config("paper")
+    with pytest.raises(ValueError, match="same trial seeds"):
+        paired_test(run_trials(LevyWalk(), cfg, 4, seed=0), run_trials(LevyWalk(), cfg, 4, seed=1))
