@@ -53,16 +53,24 @@ def _episode(args: argparse.Namespace) -> int:
 
 
 def _evaluate(args: argparse.Namespace) -> int:
+    import numpy as np
+
     from baselines import CONTROLLERS
     from odor_marl.config import make_config
-    from odor_marl.evaluation import evaluate, paired_test, save_results
+    from odor_marl.evaluation import metrics, paired_test, record_plume, run_trials, save_results
+    from odor_marl.figures import plot_comparison, plot_trajectory, trial_video
 
     unknown = [p for p in args.policies if p not in CONTROLLERS]
     if unknown:
         raise SystemExit(f"unknown policies {unknown}; choose from {sorted(CONTROLLERS)}")
     config = make_config(args.config)
     t0 = time.perf_counter()
-    results, raw = evaluate({p: CONTROLLERS[p]() for p in args.policies}, config, args.trials, args.seed)
+    plume = record_plume(config, args.trials, args.seed)
+    t_plume = time.perf_counter() - t0
+    raw = {p: run_trials(CONTROLLERS[p](), config, args.trials, args.seed, record=True, progress=True, plume=plume)
+           for p in args.policies}  # fmt: skip
+    results = {p: metrics(t, config) for p, t in raw.items()}
+    print(f"plume recorded in {t_plume:.1f} s, then {(time.perf_counter() - t0 - t_plume) / len(raw):.2f} s per policy")
     print(f"{args.trials} trials per policy on {args.config}, seeds {args.seed}..{args.seed + args.trials - 1}: "
           f"{time.perf_counter() - t0:.1f} s")  # fmt: skip
     print("| policy | success (95 % CI) | steps, median [q1, q3] | distance overhead, median [q1, q3] |")
@@ -81,7 +89,29 @@ def _evaluate(args: argparse.Namespace) -> int:
                 f"({test['only_first_succeeded']} trials only {first}, {test['only_second_succeeded']} only {other})"
             )
     folder = save_results(args.out, results, raw, config, args.seed)
-    print(f"wrote {folder}/metrics.json and trials.csv")
+    plot_comparison(results, raw, folder / "fig5_comparison.png")
+    first = raw[args.policies[0]]
+    solved = np.flatnonzero(first.success)
+    trial = int(solved[np.argsort(first.steps[solved, 0])[len(solved) // 2]]) if solved.size else 0
+    plot_trajectory(plume, first, config, trial, folder / "fig6_trajectory.png")
+    trial_video(plume, first, config, trial, folder / "fig6_trajectory.gif")
+    print(
+        f"wrote {folder}/metrics.json, trials.csv, fig5_comparison.png, fig6_trajectory.png/.gif "
+        f"(trial {trial} of {args.policies[0]}, the successful one with median steps)"
+    )
+    return 0
+
+
+def _collect(args: argparse.Namespace) -> int:
+    from baselines import CONTROLLERS
+    from odor_marl.config import make_config
+    from odor_marl.datasets import collect_pairs, save_pairs
+
+    config = make_config(args.config)
+    pairs = collect_pairs(CONTROLLERS[args.policy](), config, args.trials, args.seed)
+    path = save_pairs(args.out, pairs, config)
+    print(f"{args.trials} trials of {args.policy} on {args.config}: {len(pairs['step'])} state-action pairs "
+          f"(the paper: 1,816 from 50 trials) -> {path}")  # fmt: skip
     return 0
 
 
@@ -111,6 +141,13 @@ def main(argv: list[str] | None = None) -> int:
     v.add_argument("--seed", type=int, default=0)
     v.add_argument("--out", default="results/evaluate")
     v.set_defaults(func=_evaluate)
+    c = sub.add_parser("collect", help="teacher data: state-action pairs {C_t, dC_t, alpha, beta, mu} to .npz")
+    c.add_argument("--config", default="paper", help="preset name or YAML/JSON file (default: %(default)s)")
+    c.add_argument("--policy", default="teacher")
+    c.add_argument("--trials", type=int, default=50)
+    c.add_argument("--seed", type=int, default=0)
+    c.add_argument("--out", default="results/teacher_data.npz")
+    c.set_defaults(func=_collect)
     args = parser.parse_args(argv)
     return args.func(args)
 

@@ -3,7 +3,8 @@
 ``evaluate(policies, config, trials=200, seed=0)`` runs every trial of a policy at once (B = trials
 worlds). Trial i uses world seed ``seed + i`` for every policy, so all policies meet the same plume
 realisation and the same start in trial i (the plume does not depend on the robots), and two policies
-can be compared trial by trial (``paired_test``).
+can be compared trial by trial (``paired_test``). The plume of the trials is simulated once and replayed
+for every policy (``RecordedPlume``).
 
 Metrics follow the paper: success rate (Wilson 95 % interval); steps of the successful trials and their
 distance overhead (travelled distance / straight-line distance from start to stop), each as median,
@@ -26,6 +27,8 @@ from odor_marl.config import SearchConfig, make_config
 from odor_marl.controllers import Controller, Sensed
 from odor_marl.core import FOUND, SearchCore
 from odor_marl.io import atomic_path, write_json
+from odor_marl.plume.protocol import PlumeModel
+from odor_marl.plume.recorded import RecordedPlume
 
 
 @dataclass
@@ -47,13 +50,22 @@ class Trials:
         return (self.found_by >= 0).all(axis=1)
 
 
+def record_plume(config: SearchConfig, trials: int, seed: int = 0) -> RecordedPlume:
+    """The plume realisations of trials seed, ..., seed + trials - 1, recorded at every robot step."""
+    seeds = seed + np.arange(trials) + config.seed_offset
+    return RecordedPlume(config.plume, trials, seeds, config.max_steps, config.step_duration)
+
+
 def run_trials(
     controller: Controller, config: SearchConfig, trials: int, seed: int = 0, record: bool = False,
-    progress: bool = False,
+    progress: bool = False, plume: PlumeModel | None = None,
 ) -> Trials:  # fmt: skip
-    """All trials of one controller at once on a ``SearchCore`` of B = trials worlds."""
+    """All trials of one controller at once on a ``SearchCore`` of B = trials worlds.
+
+    ``plume``: a recorded plume of these trials (``record_plume``) to replay instead of simulating one.
+    """
     config = replace(config, action_model=controller.action_model)
-    core = SearchCore(config, batch_size=trials)
+    core = SearchCore(config, batch_size=trials, plume=plume)
     seeds = seed + np.arange(trials)
     obs = core.reset(seed=seeds)
     controller.reset(trials, config.n_robots)
@@ -141,11 +153,16 @@ def paired_test(a: Trials, b: Trials) -> dict[str, float]:
 
 def evaluate(
     policies: dict[str, Controller], config: str | SearchConfig = "paper_test", trials: int = 200, seed: int = 0,
-    progress: bool = True,
+    progress: bool = True, reuse_plume: bool = True, record: bool = False,
 ) -> tuple[dict[str, dict], dict[str, Trials]]:  # fmt: skip
-    """Metrics and raw trials of every policy, all on trial seeds seed, ..., seed + trials - 1."""
+    """Metrics and raw trials of every policy, all on trial seeds seed, ..., seed + trials - 1.
+
+    With ``reuse_plume`` the plume of the trials is simulated once and replayed for every policy
+    (identical results, one plume simulation instead of one per policy). ``record`` keeps trajectories.
+    """
     config = make_config(config)
-    raw = {name: run_trials(c, config, trials, seed, progress=progress) for name, c in policies.items()}
+    plume = record_plume(config, trials, seed) if reuse_plume else None
+    raw = {name: run_trials(c, config, trials, seed, record, progress, plume) for name, c in policies.items()}
     return {name: metrics(t, config) for name, t in raw.items()}, raw
 
 

@@ -22,19 +22,30 @@ def render_frame(core: SearchCore, trajectory: np.ndarray | None = None, world: 
     canvas = FigureCanvasAgg(fig)
     ax = fig.add_subplot()
     draw_plume(ax, core.plume, world, config=cfg.plume, resolution=0.2, success_radius=cfg.success_radius)
-    for n in range(core.n_robots):
-        colour = _COLOURS[n % len(_COLOURS)]
-        if trajectory is not None and len(trajectory) > 1:
-            ax.plot(trajectory[:, n, 0], trajectory[:, n, 1], color=colour, linewidth=1.2)
-        x, y = core.pos[world, n]
-        h = core.heading[world, n]
-        marker = "o" if core.active[world, n] else "x"
-        ax.plot(x, y, marker=marker, color=colour, markersize=6, zorder=4)
-        ax.arrow(x, y, 1.2 * np.cos(h), 1.2 * np.sin(h), color=colour, width=0.12, zorder=4, length_includes_head=True)
+    if trajectory is None:
+        trajectory = core.pos[world][None]
+    draw_robots(ax, trajectory, core.heading[world], core.active[world])
     found = int((core.found_by[world] >= 0).sum())
     ax.set_title(f"step {core.t}/{cfg.max_steps}   sources found {found}/{len(core.sources)}")
     canvas.draw()
     return np.asarray(canvas.buffer_rgba())[..., :3].copy()
+
+
+def draw_robots(
+    ax, trajectory: np.ndarray, heading: np.ndarray | None = None, active: np.ndarray | None = None
+) -> None:
+    """Trajectories (T, N, 2) with the current position (last row): a dot while running, a cross when
+    finished, and an arrow along ``heading`` (N,) when given."""
+    for n in range(trajectory.shape[1]):
+        colour = _COLOURS[n % len(_COLOURS)]
+        if len(trajectory) > 1:
+            ax.plot(trajectory[:, n, 0], trajectory[:, n, 1], color=colour, linewidth=1.2)
+        x, y = trajectory[-1, n]
+        ax.plot(x, y, marker="o" if active is None or active[n] else "x", color=colour, markersize=6, zorder=4)
+        if heading is not None:
+            h = heading[n]
+            ax.arrow(x, y, 1.2 * np.cos(h), 1.2 * np.sin(h), color=colour, width=0.12, zorder=4,
+                     length_includes_head=True)  # fmt: skip
 
 
 def show_frame(frame: np.ndarray, figure=None):

@@ -94,3 +94,61 @@ def test_paired_test_needs_the_same_trials():
     cfg = make_config("paper")
     with pytest.raises(ValueError, match="same trial seeds"):
         paired_test(run_trials(LevyWalk(), cfg, 4, seed=0), run_trials(LevyWalk(), cfg, 4, seed=1))
+
+
+def test_a_recorded_plume_replays_the_live_one_exactly():
+    from odor_marl.evaluation import record_plume
+
+    cfg = make_config("paper_test", max_steps=30)
+    plume = record_plume(cfg, 12, seed=3)
+    for controller in (FuzzyLevyTaxis(), SurgeCast()):
+        live = run_trials(controller, cfg, 12, seed=3, record=True)
+        replay = run_trials(controller, cfg, 12, seed=3, record=True, plume=plume)
+        assert np.array_equal(live.trajectory, replay.trajectory) and np.array_equal(live.status, replay.status)
+    with pytest.raises(ValueError, match="not recorded"):
+        run_trials(LevyWalk(), cfg, 12, seed=4, plume=plume)
+    plume.reset(seed=3 + np.arange(12) + cfg.seed_offset)
+    with pytest.raises(ValueError, match="end of the recording"):
+        plume.advance(31.0)
+
+
+def test_teacher_data_pairs_match_the_teacher(tmp_path):
+    import json
+
+    from odor_marl.datasets import collect_pairs, save_pairs
+
+    cfg = make_config("paper")
+    pairs = collect_pairs(FuzzyLevyTaxis(), cfg, trials=6, seed=2)
+    n = pairs["state"].shape[0]
+    assert pairs["action"].shape == (n, 3) and pairs["params"].shape == (n, 3) and pairs["seeds"].tolist() == list(
+        range(2, 8))
+    # One pair per step of every episode, and each pair is the teacher's answer to its state.
+    trials = run_trials(FuzzyLevyTaxis(), cfg, 6, seed=2)
+    assert n == trials.steps.sum() and np.bincount(pairs["episode"]).tolist() == trials.steps[:, 0].tolist()
+    alpha, beta, mu = FuzzyLevyTaxis().parameters(pairs["state"][:, 0], pairs["state"][:, 1])
+    np.testing.assert_allclose(pairs["params"], np.stack([alpha, beta, mu], -1), rtol=1e-9)
+    path = save_pairs(tmp_path / "teacher", pairs, cfg)
+    with np.load(path) as d:
+        assert make_config(json.loads(str(d["config"]))) == cfg and d["state"].shape == (n, 2)
+    with pytest.raises(ValueError, match="levy controller"):
+        collect_pairs(SurgeCast(), cfg)
+
+
+def test_evaluate_command_writes_results_and_figures(tmp_path, capsys):
+    from PIL import Image
+
+    from odor_marl.cli import main
+
+    args = ["evaluate", "--trials", "12", "--policies", "teacher", "levy_walk", "--out", str(tmp_path)]
+    assert main(args) == 0
+    assert "teacher vs levy_walk: McNemar" in capsys.readouterr().out
+    import json
+
+    saved = json.loads((tmp_path / "metrics.json").read_text())
+    assert set(saved["metrics"]) == {"teacher", "levy_walk"} and make_config(saved["config"]) == make_config(
+        "paper_test")
+    rows = (tmp_path / "trials.csv").read_text().splitlines()
+    assert len(rows) == 1 + 2 * 12
+    for name in ("fig5_comparison.png", "fig6_trajectory.png"):
+        assert Image.open(tmp_path / name).size[0] > 400
+    assert Image.open(tmp_path / "fig6_trajectory.gif").n_frames >= 2

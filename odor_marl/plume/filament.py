@@ -92,12 +92,12 @@ class FilamentPlume:
 
     def wind_at(self, points: np.ndarray) -> np.ndarray:
         """Wind (m/s) at ``points`` (B, Q, 2) -> (B, Q, 2)."""
-        points = _check_points(points, self.batch_size)
+        points = check_points(points, self.batch_size)
         return self.wind.velocity_at(points[..., 0], points[..., 1])
 
     def concentration_at(self, points: np.ndarray, per_source: bool = False) -> np.ndarray:
         """Concentration (model units) at ``points`` (B, Q, 2) on z = 0 -> (B, Q), or (B, Q, K) per source."""
-        points = _check_points(points, self.batch_size)
+        points = check_points(points, self.batch_size)
         return self.puffs.concentration_at(points[..., 0], points[..., 1], per_source)
 
     def concentration_grid(self, xs: np.ndarray, ys: np.ndarray, world: int = 0) -> np.ndarray:
@@ -110,7 +110,7 @@ class FilamentPlume:
         return self.puffs.n_live
 
 
-def _check_points(points: np.ndarray, batch_size: int) -> np.ndarray:
+def check_points(points: np.ndarray, batch_size: int) -> np.ndarray:
     points = np.asarray(points, dtype=float)
     if points.ndim != 3 or points.shape[0] != batch_size or points.shape[2] != 2:
         raise ValueError(f"points must have shape (B={batch_size}, Q, 2), got {points.shape}")
