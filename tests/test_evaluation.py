@@ -120,8 +120,11 @@ def test_teacher_data_pairs_match_the_teacher(tmp_path):
     cfg = make_config("paper")
     pairs = collect_pairs(FuzzyLevyTaxis(), cfg, trials=6, seed=2)
     n = pairs["state"].shape[0]
-    assert pairs["action"].shape == (n, 3) and pairs["params"].shape == (n, 3) and pairs["seeds"].tolist() == list(
-        range(2, 8))
+    assert (
+        pairs["action"].shape == (n, 3)
+        and pairs["params"].shape == (n, 3)
+        and pairs["seeds"].tolist() == list(range(2, 8))
+    )
     # One pair per step of every episode, and each pair is the teacher's answer to its state.
     trials = run_trials(FuzzyLevyTaxis(), cfg, 6, seed=2)
     assert n == trials.steps.sum() and np.bincount(pairs["episode"]).tolist() == trials.steps[:, 0].tolist()
@@ -146,7 +149,8 @@ def test_evaluate_command_writes_results_and_figures(tmp_path, capsys):
 
     saved = json.loads((tmp_path / "metrics.json").read_text())
     assert set(saved["metrics"]) == {"teacher", "levy_walk"} and make_config(saved["config"]) == make_config(
-        "paper_test")
+        "paper_test"
+    )
     rows = (tmp_path / "trials.csv").read_text().splitlines()
     assert len(rows) == 1 + 2 * 12
     for name in ("fig5_comparison.png", "fig6_trajectory.png"):
