@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 import time
-from dataclasses import replace
+from dataclasses import asdict, replace
 from pathlib import Path
 
 from odor_marl.io import write_json
@@ -115,6 +115,48 @@ def _collect(args: argparse.Namespace) -> int:
     return 0
 
 
+def _bc(args: argparse.Namespace) -> int:
+    import csv
+
+    import numpy as np
+
+    from mcofis.model import MCOTSKConfig
+    from mcofis.supervised import SupervisedConfig, plot_losses, train_supervised
+    from odor_marl.io import atomic_path
+
+    with np.load(args.data) as data:
+        inputs, targets = data["state"], data["action"]
+    model_cfg = MCOTSKConfig(n_rules=args.rules)
+    train_cfg = SupervisedConfig(seed=args.seed)
+    t0 = time.perf_counter()
+    actor, history = train_supervised(inputs, targets, model_cfg, train_cfg)
+    out = Path(args.out)
+    actor.save(out / "actor.pt")
+    with atomic_path(out / "loss.csv") as tmp, tmp.open("w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["epoch", "train_mse", "validation_mse"])
+        for e, (a, b) in enumerate(zip(history["train"], history["validation"], strict=True)):
+            w.writerow([e, f"{a:.6g}", f"{b:.6g}"])
+    plot_losses(history, out / "fig3_loss.png")
+    const = float(((targets - targets.mean(0)) ** 2).mean())
+    write_json(out / "config.json", {"data": str(args.data), "model": asdict(model_cfg),
+                                      "training": history["config"]})  # fmt: skip
+    print(f"{len(inputs)} pairs, {len(history['train'])} epochs in {time.perf_counter() - t0:.1f} s: best validation "
+          f"MSE {min(history['validation']):.2g} (a constant predictor: {const:.2g}) -> {out}/actor.pt")  # fmt: skip
+    return 0
+
+
+def _rules(args: argparse.Namespace) -> int:
+    from mcofis.model import MCOTSK
+    from mcofis.rules import format_rules, plot_memberships
+
+    actor = MCOTSK.load(args.actor)
+    print(format_rules(actor))
+    if args.plot:
+        print(f"wrote {plot_memberships(actor, args.plot)}")
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="odor-marl", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -148,6 +190,16 @@ def main(argv: list[str] | None = None) -> int:
     c.add_argument("--seed", type=int, default=0)
     c.add_argument("--out", default="results/teacher_data.npz")
     c.set_defaults(func=_collect)
+    b = sub.add_parser("bc", help="behaviour-clone an MCOTSK from teacher data (supervised stage)")
+    b.add_argument("--data", default="results/teacher_data.npz")
+    b.add_argument("--rules", type=int, default=10)
+    b.add_argument("--seed", type=int, default=0)
+    b.add_argument("--out", default="results/bc")
+    b.set_defaults(func=_bc)
+    r = sub.add_parser("rules", help="print an actor's rule base in physical units and plot its memberships")
+    r.add_argument("actor", help="a saved MCOTSK (.pt)")
+    r.add_argument("--plot", default=None, help="PNG path for the membership functions")
+    r.set_defaults(func=_rules)
     args = parser.parse_args(argv)
     return args.func(args)
 

@@ -1,0 +1,180 @@
+"""MCOTSK: the multi-continuous-output TSK fuzzy system of Chen et al. (2022), Eqs. 1-5, as an ``nn.Module``.
+
+Layers, for M inputs, N rules, P outputs (inputs are first standardised with the stored ``input_mean``
+and ``input_std``, so a saved model maps raw [C_t, dC_t] to actions):
+
+1. fuzzification (Eq. 1): Gaussian memberships mu_{n,m}(x_m) = exp(-(x_m - c_{n,m})^2 / (2 a_{n,m}^2));
+2. firing levels (Eq. 2): theta2_n = prod_m mu_{n,m}(x_m), computed as a sum of log-memberships;
+3. normalisation (Eq. 3): theta3_n = theta2_n / sum_k theta2_k, i.e. a softmax of the log firing levels,
+   so nothing underflows for inputs far from every centre;
+4. consequents (Eq. 4): theta4_n = theta3_n * (b_{n,0} + sum_m b_{n,m} x_m);
+5. outputs (Eq. 5): theta5_p = sum_n omega_{p,n} theta4_n;
+
+then Tanh (outputs in [-1, 1], the env's action space) and, in ``physical``, the affine rescale to the
+action bounds. Options, each off by a flag so that the plain Eqs. 1-5 model is one configuration:
+``drop_rule`` (DropRule, Wu et al. 2019: whole rules dropped with probability p in training),
+``layer_norm`` on the normalised firing levels and the ``relu`` the authors' code adds after it,
+``firing="htsk"`` (mean instead of sum of log-memberships, Cui et al. 2021), and
+``consequent="mimo"`` (the standard multi-output TSK: P polynomials per rule and no omega; an ablation).
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+from torch import nn
+
+from odor_marl.checks import check_choice, check_int, check_number
+from odor_marl.io import atomic_path
+
+
+@dataclass(frozen=True)
+class MCOTSKConfig:
+    """Shape and options of an MCOTSK. ``output_bounds``: physical (low, high) per output, in order."""
+
+    n_inputs: int = 2
+    n_rules: int = 10
+    n_outputs: int = 3
+    consequent: str = "mcotsk"
+    firing: str = "product"
+    drop_rule: float = 0.2
+    layer_norm: bool = True
+    relu: bool = True
+    output_bounds: tuple[tuple[float, float], ...] = ((1.02, 3.0), (0.0, 1.0), (0.0, 1.0))  # mu, alpha, beta
+    output_names: tuple[str, ...] = ("mu", "alpha", "beta")
+    input_names: tuple[str, ...] = ("C_t", "dC_t")
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "output_bounds", tuple(tuple(map(float, b)) for b in self.output_bounds))
+        object.__setattr__(self, "output_names", tuple(self.output_names))
+        object.__setattr__(self, "input_names", tuple(self.input_names))
+        check_int("n_inputs", self.n_inputs, 1, 1000)
+        check_int("n_rules", self.n_rules, 1, 100_000)
+        check_int("n_outputs", self.n_outputs, 1, 1000)
+        check_choice("consequent", self.consequent, ("mcotsk", "mimo"))
+        check_choice("firing", self.firing, ("product", "htsk"))
+        check_number("drop_rule", self.drop_rule, 0.0, 1.0, high_open=True)
+        if len(self.output_bounds) != self.n_outputs or len(self.output_names) != self.n_outputs:
+            raise ValueError(f"output_bounds and output_names need {self.n_outputs} entries (n_outputs)")
+        if len(self.input_names) != self.n_inputs:
+            raise ValueError(f"input_names needs {self.n_inputs} entries (n_inputs)")
+        for k, (lo, hi) in enumerate(self.output_bounds):
+            check_number(f"output_bounds[{k}][1]", hi, lo, low_open=True)
+
+
+class MCOTSK(nn.Module):
+    """The fuzzy actor. ``forward(x)``: raw inputs (..., M) -> actions (..., P) in [-1, 1]."""
+
+    def __init__(self, config: MCOTSKConfig | None = None) -> None:
+        super().__init__()
+        self.config = config = config if config is not None else MCOTSKConfig()
+        m, n, p = config.n_inputs, config.n_rules, config.n_outputs
+        self.centres = nn.Parameter(torch.zeros(n, m))  # c_{n,m} (standardised units)
+        self.widths = nn.Parameter(torch.ones(n, m))  # a_{n,m}
+        if config.consequent == "mcotsk":
+            self.consequent = nn.Parameter(torch.zeros(n, m + 1))  # b_{n,0}, b_{n,m}  (Eq. 4)
+            self.omega = nn.Parameter(torch.randn(p, n) / np.sqrt(n))  # omega_{p,n}       (Eq. 5)
+        else:
+            self.consequent = nn.Parameter(torch.zeros(n, p, m + 1))
+            self.register_parameter("omega", None)
+        nn.init.normal_(self.consequent, std=0.1)
+        self.norm = nn.LayerNorm(n) if config.layer_norm else None
+        self.register_buffer("input_mean", torch.zeros(m))
+        self.register_buffer("input_std", torch.ones(m))
+        bounds = torch.tensor(config.output_bounds, dtype=torch.float32)
+        self.register_buffer("out_low", bounds[:, 0])
+        self.register_buffer("out_high", bounds[:, 1])
+
+    # ------------------------------------------------------------------------------- the layers
+    def standardise(self, x: torch.Tensor) -> torch.Tensor:
+        return (x - self.input_mean) / self.input_std
+
+    def log_memberships(self, z: torch.Tensor) -> torch.Tensor:
+        """Eq. 1 in the log domain: (..., N, M) log mu_{n,m} of standardised inputs z (..., M)."""
+        return -((z[..., None, :] - self.centres) ** 2) / (2 * self.widths**2)
+
+    def firing(self, z: torch.Tensor) -> torch.Tensor:
+        """Eqs. 2-3: normalised firing levels theta3 (..., N), plus DropRule in training."""
+        logm = self.log_memberships(z)
+        log_fire = logm.sum(-1) if self.config.firing == "product" else logm.mean(-1)
+        if self.training and self.config.drop_rule > 0:
+            keep = torch.rand_like(log_fire) >= self.config.drop_rule
+            keep[~keep.any(-1)] = True  # never drop every rule of a sample
+            log_fire = log_fire.masked_fill(~keep, float("-inf"))
+        return torch.softmax(log_fire, dim=-1)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        z = self.standardise(x)
+        theta3 = self.firing(z)
+        if self.norm is not None:
+            theta3 = self.norm(theta3)
+        if self.config.relu:
+            theta3 = torch.relu(theta3)
+        z1 = torch.cat([torch.ones_like(z[..., :1]), z], dim=-1)  # (1, x_1, ..., x_M)
+        if self.config.consequent == "mcotsk":
+            y = z1 @ self.consequent.T  # (..., N): y_n (Eq. 4)
+            out = (theta3 * y) @ self.omega.T  # (..., P) (Eq. 5)
+        else:
+            y = torch.einsum("...m,npm->...np", z1, self.consequent)
+            out = (theta3[..., None] * y).sum(-2)
+        return torch.tanh(out)
+
+    def physical(self, x: torch.Tensor) -> torch.Tensor:
+        """Actions rescaled from [-1, 1] to ``output_bounds`` (e.g. mu, alpha, beta)."""
+        return self.out_low + 0.5 * (self(x) + 1) * (self.out_high - self.out_low)
+
+    # ------------------------------------------------------------------------- initialisation
+    def fit_scaling(self, inputs: np.ndarray) -> None:
+        """Store the mean and std of the training inputs (N, M) as the input standardisation."""
+        inputs = np.asarray(inputs, dtype=np.float64)
+        self.input_mean.copy_(torch.as_tensor(inputs.mean(0), dtype=torch.float32))
+        self.input_std.copy_(torch.as_tensor(np.maximum(inputs.std(0), 1e-8), dtype=torch.float32))
+
+    def init_kmeans(self, inputs: np.ndarray, seed: int = 0) -> None:
+        """The paper's initialisation: scaling from the data, centres by k-means (scipy), widths 1."""
+        from scipy.cluster.vq import kmeans2
+
+        self.fit_scaling(inputs)
+        z = (np.asarray(inputs, np.float64) - self.input_mean.numpy()) / self.input_std.numpy()
+        centres, _ = kmeans2(z, self.config.n_rules, minit="++", seed=seed)
+        with torch.no_grad():
+            self.centres.copy_(torch.as_tensor(centres, dtype=torch.float32))
+            self.widths.fill_(1.0)
+
+    def init_grid(self, bounds: tuple[tuple[float, float], ...] = ((0.0, 20.0), (-20.0, 20.0))) -> None:
+        """The authors' RL-only initialisation: centres evenly spread over the state bounds (raw units),
+        inputs scaled so the bounds map to [-1, 1], widths 1."""
+        b = np.asarray(bounds, dtype=np.float64)
+        with torch.no_grad():
+            self.input_mean.copy_(torch.as_tensor(b.mean(1), dtype=torch.float32))
+            self.input_std.copy_(torch.as_tensor((b[:, 1] - b[:, 0]) / 2, dtype=torch.float32))
+            grid = np.linspace(-1.0, 1.0, self.config.n_rules)
+            self.centres.copy_(torch.as_tensor(np.repeat(grid[:, None], self.config.n_inputs, 1), dtype=torch.float32))
+            self.widths.fill_(1.0)
+
+    # ---------------------------------------------------------------------------- save / load
+    def save(self, path: str | Path) -> Path:
+        """Weights and config in one file (atomically)."""
+        with atomic_path(path) as tmp:
+            torch.save({"config": asdict(self.config), "state_dict": self.state_dict()}, tmp)
+        return Path(path)
+
+    @classmethod
+    def load(cls, path: str | Path, config: MCOTSKConfig | None = None) -> MCOTSK:
+        """Load a saved actor (in eval mode); with ``config`` given, a file of another shape fails clearly."""
+        data = torch.load(path, map_location="cpu", weights_only=False)
+        saved = MCOTSKConfig(**data["config"])
+        if config is not None and config != saved:
+            raise ValueError(f"{path} holds an MCOTSK with config {saved}, not the requested {config}")
+        model = cls(saved)
+        model.load_state_dict(data["state_dict"])
+        return model.eval()
+
+    def parameter_groups(self, weight_decay: float = 0.0) -> list[dict]:
+        """Optimiser groups: no weight decay on the membership centres and widths."""
+        mf = [self.centres, self.widths]
+        rest = [p for p in self.parameters() if all(p is not q for q in mf)]
+        return [{"params": mf, "weight_decay": 0.0}, {"params": rest, "weight_decay": weight_decay}]
