@@ -192,3 +192,14 @@ def test_bc_and_rules_commands(tmp_path, capsys):
     assert main(["rules", str(tmp_path / "bc" / "actor.pt"), "--plot", str(tmp_path / "mf.png")]) == 0
     out = capsys.readouterr().out
     assert out.count("IF C_t is about") == 6 and (tmp_path / "mf.png").exists()
+
+
+def test_supervised_training_is_seeded():
+    x = np.random.default_rng(0).normal(size=(300, 2)).astype(np.float32)
+    y = np.tanh(x @ np.array([[0.5, -0.2, 0.1], [0.3, 0.4, -0.6]], np.float32))
+    cfg = SupervisedConfig(patience=5, max_epochs=30, seed=4)
+    a, ha = train_supervised(x, y, config=cfg)
+    b, hb = train_supervised(x, y, config=cfg)
+    c, hc = train_supervised(x, y, config=SupervisedConfig(patience=5, max_epochs=30, seed=5))
+    assert ha["validation"] == hb["validation"] and ha["validation"] != hc["validation"]
+    assert all(torch.equal(p, q) for p, q in zip(a.state_dict().values(), b.state_dict().values(), strict=True))
