@@ -54,11 +54,17 @@ class SearchCore:
         self.t = 0
 
     # ----------------------------------------------------------------------------------------- reset
-    def reset(self, seed: int | Sequence[int]) -> np.ndarray:
-        """Start every world from its seed (plus ``seed_offset``); returns the first observations (B, N, D)."""
+    def reset(self, seed: int | Sequence[int], plume_seed: int | Sequence[int] | None = None) -> np.ndarray:
+        """Start every world from its seed (plus ``seed_offset``); returns the first observations (B, N, D).
+
+        ``plume_seed`` (default: ``seed``) seeds the plume alone, so episodes can share one plume
+        realisation (the authors' training replays one pre-generated plume) while starts and Levy steps
+        differ.
+        """
         cfg, b, n = self.config, self.batch_size, self.n_robots
         seeds = world_seeds(seed, b) + cfg.seed_offset
-        self.plume.reset(seed=seeds)
+        plume_seeds = seeds if plume_seed is None else world_seeds(plume_seed, b) + cfg.seed_offset
+        self.plume.reset(seed=plume_seeds)
         self._keys = stream_keys(seeds, 3, first=3)
         u = uniform(self._keys[:, _START, None], np.arange(3 * n, dtype=np.uint64)).reshape(b, n, 3)
         self.pos = np.stack([rescale(2 * u[..., 0] - 1, cfg.start_x), rescale(2 * u[..., 1] - 1, cfg.start_y)], -1)
