@@ -8,17 +8,16 @@ Reads top to bottom like a reference implementation:
   reached, area left) cut the bootstrap, step-limit truncations do not;
 - ``soft_update``: phi_targ <- rho phi_targ + (1 - rho) phi (Eqs. 9-10);
 - ``DDPG.update``: one critic step on Eq. 7 and one actor step on Eq. 8;
-- ``train``: episodes on the batched rule book (B = 1 world, N robots feeding one shared actor and
-  critic), Gaussian exploration noise with the authors' decay, actor snapshots every few episodes.
+- ``Trainer``: episodes on the rule book (one world, N robots; one shared actor and critic, or one pair
+  per robot), Gaussian exploration noise with the authors' decay, actor snapshots every few episodes.
 
-Status: the algorithm and the single-world training loop; per-agent actors, the CLI, checkpoint /
-resume and the figures are not built yet.
+``Trainer`` runs it, resumable at episode boundaries; ``train`` is the one-call version.
 """
 
 from __future__ import annotations
 
 import copy
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 
 import numpy as np
 import torch
@@ -157,45 +156,118 @@ class DDPG:
         return critic_loss.item(), actor_loss.item()
 
 
-def train(actor: MCOTSK, search: SearchConfig, config: DDPGConfig | None = None) -> dict:
-    """Train ``actor`` (in place) for ``config.episodes`` episodes of ``search`` (one world, N robots, one
-    shared actor and critic). Returns per-episode total rewards (mean over robots), the critic losses, and
-    actor snapshots (state dicts) at episode 0 and every ``snapshot_every`` episodes.
+class Trainer:
+    """The training loop, resumable at episode boundaries.
 
-    Observations must be the paper's [C_t, dC_t] (the actor's inputs); actions are in [-1, 1].
+    ``sharing="shared"``: one actor and critic fed by every robot's transitions (parameter sharing);
+    ``"per_agent"``: one actor / critic / buffer per robot, each robot treating the others as part of the
+    environment (independent DDPG). The single-robot paper run is N = 1 of either.
+    Everything random (exploration noise, batches, DropRule) comes from ``config.seed``; ``state_dict``
+    holds all of it, so a resumed run continues exactly as an uninterrupted one.
     """
-    config = config or DDPGConfig()
-    if search.observations != ("concentration", "concentration_change"):
-        raise ValueError("DDPG with an MCOTSK actor needs observations=('concentration', 'concentration_change')")
-    rng = np.random.default_rng(config.seed)
-    agent = DDPG(actor.eval(), config)
-    plume = (RecordedPlume(search.plume, 1, config.seed + search.seed_offset, search.max_steps, search.step_duration)
-             if config.reuse_plume else None)  # fmt: skip
-    core = SearchCore(search, batch_size=1, plume=plume)
-    buffer = ReplayBuffer(config.buffer_size, actor.config.n_inputs, actor.config.n_outputs)
-    history: dict = {"episode_reward": [], "critic_loss": [], "snapshots": {0: copy.deepcopy(actor.state_dict())}}
-    learn_steps = 0
-    for episode in range(config.episodes):
-        seed = config.seed * 1_000_003 + episode
-        obs = core.reset(seed=seed, plume_seed=config.seed if config.reuse_plume else None)
-        total = np.zeros(search.n_robots)
-        while core.active.any():
-            running = core.active[0]
-            with torch.no_grad():
-                action = actor(torch.from_numpy(obs[0])).numpy()
-            std = max(config.noise_min, config.noise_std - config.noise_decay * learn_steps)
-            action = np.clip(action + std * rng.standard_normal(action.shape), -1.0, 1.0)
-            next_obs, reward, terminated, _ = core.step(action[None])
-            buffer.add(obs[0][running], action[running], reward[0][running], next_obs[0][running],
-                       terminated[0][running].astype(np.float32))  # fmt: skip
-            total += reward[0]
+
+    def __init__(self, actor: MCOTSK, search: SearchConfig, config: DDPGConfig | None = None,
+                 sharing: str = "shared") -> None:  # fmt: skip
+        self.config = config = config or DDPGConfig()
+        check_choice("sharing", sharing, ("shared", "per_agent"))
+        if search.observations != ("concentration", "concentration_change"):
+            raise ValueError("DDPG with an MCOTSK actor needs observations=('concentration', 'concentration_change')")
+        self.search, self.sharing = search, sharing
+        n_agents = 1 if sharing == "shared" else search.n_robots
+        self.agents = [
+            DDPG(copy.deepcopy(actor).eval(), replace(config, seed=config.seed + k)) for k in range(n_agents)
+        ]
+        m, p = actor.config.n_inputs, actor.config.n_outputs
+        self.buffers = [ReplayBuffer(config.buffer_size, m, p) for _ in range(n_agents)]
+        self.rng = np.random.default_rng(config.seed)
+        torch.manual_seed(config.seed)
+        plume = (RecordedPlume(search.plume, 1, config.seed + search.seed_offset, search.max_steps,
+                               search.step_duration) if config.reuse_plume else None)  # fmt: skip
+        self.core = SearchCore(search, batch_size=1, plume=plume)
+        self.episode = 0
+        self.learn_steps = 0
+        self.history: dict = {"episode_reward": [], "critic_loss": []}
+        self.snapshots: dict[int, list[dict]] = {0: self._actor_states()}
+
+    @property
+    def actors(self) -> list[MCOTSK]:
+        return [a.actor for a in self.agents]
+
+    def _actor_states(self) -> list[dict]:
+        return [copy.deepcopy(a.state_dict()) for a in self.actors]
+
+    def _act(self, obs: np.ndarray) -> np.ndarray:
+        """(N, P) noisy actions of the robots from their actor(s)."""
+        with torch.no_grad():
+            if self.sharing == "shared":
+                action = self.actors[0](torch.from_numpy(obs)).numpy()
+            else:
+                action = np.stack([a(torch.from_numpy(obs[i])).numpy() for i, a in enumerate(self.actors)])
+        cfg = self.config
+        std = max(cfg.noise_min, cfg.noise_std - cfg.noise_decay * self.learn_steps)
+        return np.clip(action + std * self.rng.standard_normal(action.shape), -1.0, 1.0)
+
+    def run_episode(self) -> float:
+        """One training episode; returns its total reward (mean over robots)."""
+        cfg = self.config
+        seed = cfg.seed * 1_000_003 + self.episode
+        obs = self.core.reset(seed=seed, plume_seed=cfg.seed if cfg.reuse_plume else None)[0]
+        total = np.zeros(self.search.n_robots)
+        while self.core.active.any():
+            running = self.core.active[0]
+            action = self._act(obs)
+            next_obs, reward, terminated, _ = self.core.step(action[None])
+            next_obs, reward, terminated = next_obs[0], reward[0], terminated[0].astype(np.float32)
+            for k, buffer in enumerate(self.buffers):
+                rows = running if self.sharing == "shared" else running & (np.arange(len(running)) == k)
+                buffer.add(obs[rows], action[rows], reward[rows], next_obs[rows], terminated[rows])
+            total += reward
             obs = next_obs
-            if buffer.count >= max(config.learning_starts, config.batch_size):
-                loss, _ = agent.update(*buffer.sample(config.batch_size, rng))
-                history["critic_loss"].append(loss)
-                learn_steps += 1
-        history["episode_reward"].append(float(total.mean()))
-        if (episode + 1) % config.snapshot_every == 0:
-            history["snapshots"][episode + 1] = copy.deepcopy(actor.state_dict())
-    history["config"] = asdict(config)
-    return history
+            losses = [agent.update(*buffer.sample(cfg.batch_size, self.rng))[0]
+                      for agent, buffer in zip(self.agents, self.buffers, strict=True)
+                      if buffer.count >= max(cfg.learning_starts, cfg.batch_size)]  # fmt: skip
+            if losses:
+                self.history["critic_loss"].append(float(np.mean(losses)))
+                self.learn_steps += 1
+        self.episode += 1
+        self.history["episode_reward"].append(float(total.mean()))
+        if self.episode % cfg.snapshot_every == 0:
+            self.snapshots[self.episode] = self._actor_states()
+        return float(total.mean())
+
+    def state_dict(self) -> dict:
+        """Everything needed to resume: networks, optimisers, buffers, random states, counters, history."""
+        return {
+            "agents": [{"actor": a.actor.state_dict(), "critic": a.critic.state_dict(), "actor_targ":
+                        a.actor_targ.state_dict(), "critic_targ": a.critic_targ.state_dict(), "actor_opt":
+                        a.actor_opt.state_dict(), "critic_opt": a.critic_opt.state_dict()} for a in self.agents],
+            "buffers": [vars(b).copy() for b in self.buffers],
+            "rng": self.rng.bit_generator.state,
+            "torch_rng": torch.get_rng_state(),
+            "episode": self.episode,
+            "learn_steps": self.learn_steps,
+            "history": copy.deepcopy(self.history),
+            "snapshots": copy.deepcopy(self.snapshots),
+        }  # fmt: skip
+
+    def load_state_dict(self, state: dict) -> None:
+        for agent, s in zip(self.agents, state["agents"], strict=True):
+            for name in ("actor", "critic", "actor_targ", "critic_targ", "actor_opt", "critic_opt"):
+                getattr(agent, name).load_state_dict(s[name])
+        for buffer, s in zip(self.buffers, state["buffers"], strict=True):
+            vars(buffer).update({k: (v.copy() if isinstance(v, np.ndarray) else v) for k, v in s.items()})
+        self.rng.bit_generator.state = state["rng"]
+        torch.set_rng_state(state["torch_rng"])
+        self.episode, self.learn_steps = state["episode"], state["learn_steps"]
+        self.history = copy.deepcopy(state["history"])
+        self.snapshots = copy.deepcopy(state["snapshots"])
+
+
+def train(actor: MCOTSK, search: SearchConfig, config: DDPGConfig | None = None, sharing: str = "shared") -> dict:
+    """Train for ``config.episodes`` episodes; returns the history, the snapshots and the trained actors."""
+    trainer = Trainer(actor, search, config, sharing)
+    while trainer.episode < trainer.config.episodes:
+        trainer.run_episode()
+    actor.load_state_dict(trainer.actors[0].state_dict())
+    return {**trainer.history, "snapshots": {e: s[0] for e, s in trainer.snapshots.items()},
+            "actors": trainer.actors, "config": asdict(trainer.config)}  # fmt: skip

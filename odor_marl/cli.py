@@ -5,8 +5,10 @@ from __future__ import annotations
 import argparse
 import sys
 import time
-from dataclasses import asdict, replace
+from dataclasses import asdict, fields, replace
 from pathlib import Path
+
+import numpy as np
 
 from odor_marl.io import write_json
 from odor_marl.plume.config import NOISE_INTEGRATIONS, PlumeConfig
@@ -53,8 +55,6 @@ def _episode(args: argparse.Namespace) -> int:
 
 
 def _evaluate(args: argparse.Namespace) -> int:
-    import numpy as np
-
     from baselines import CONTROLLERS
     from odor_marl.config import make_config
     from odor_marl.evaluation import metrics, paired_test, record_plume, run_trials, save_results
@@ -157,6 +157,42 @@ def _rules(args: argparse.Namespace) -> int:
     return 0
 
 
+def _parse_set(pairs: list[str]) -> dict:
+    """``key=value`` strings to a dict; values are read as YAML (numbers, lists, true/false)."""
+    import yaml
+
+    out = {}
+    for pair in pairs:
+        key, sep, value = pair.partition("=")
+        if not sep or not key:
+            raise SystemExit(f"--set expects key=value, got {pair!r}")
+        out[key] = yaml.safe_load(value)
+    return out
+
+
+def _train(args: argparse.Namespace) -> int:
+    from mcofis.ddpg import DDPGConfig
+    from mcofis.run import run_training
+    from odor_marl.config import make_config
+
+    ddpg_fields = {f.name for f in fields(DDPGConfig)}
+    overrides = _parse_set(args.set)
+    ddpg = {k: v for k, v in overrides.items() if k in ddpg_fields}
+    search = make_config(args.config, **{k: v for k, v in overrides.items() if k not in ddpg_fields})
+    config = DDPGConfig(**{"episodes": args.episodes, "seed": args.seed, "rho": args.rho,
+                           "reuse_plume": not args.fresh_plume, **ddpg})  # fmt: skip
+    t0 = time.perf_counter()
+    try:
+        trainer = run_training(args.out, search, config, args.actor, args.sharing, args.resume, args.tensorboard)
+    except KeyboardInterrupt:
+        print(f"\ninterrupted: {args.out}/checkpoint.pt holds the last finished episode; add --resume to go on")
+        return 130
+    rewards = trainer.history["episode_reward"]
+    print(f"{trainer.episode} episodes ({time.perf_counter() - t0:.0f} s this run); mean reward of the last 20: "
+          f"{np.mean(rewards[-20:]):.2f} -> {args.out}")  # fmt: skip
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="odor-marl", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -196,6 +232,25 @@ def main(argv: list[str] | None = None) -> int:
     b.add_argument("--seed", type=int, default=0)
     b.add_argument("--out", default="results/bc")
     b.set_defaults(func=_bc)
+    t = sub.add_parser("train", help="the reinforced stage: DDPG from a (behaviour-cloned) actor, or RL only")
+    t.add_argument("--config", default="paper", help="preset name or YAML/JSON file (default: %(default)s)")
+    t.add_argument("--actor", default=None, help="initial actor (.pt); omit for the RL-only arm (grid init)")
+    t.add_argument("--episodes", type=int, default=360)
+    t.add_argument("--sharing", choices=("shared", "per_agent"), default="shared")
+    t.add_argument("--rho", type=float, default=0.9, help="soft-update rho (paper 0.9; authors' code 0.99)")
+    t.add_argument("--fresh-plume", action="store_true", help="a new plume every episode (default: one replayed)")
+    t.add_argument("--seed", type=int, default=0)
+    t.add_argument("--out", default="results/train")
+    t.add_argument("--resume", action="store_true")
+    t.add_argument("--tensorboard", action="store_true")
+    t.add_argument(
+        "--set",
+        nargs="*",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override DDPGConfig, SearchConfig or PlumeConfig fields, e.g. --set critic=mlp max_steps=80",
+    )
+    t.set_defaults(func=_train)
     r = sub.add_parser("rules", help="print an actor's rule base in physical units and plot its memberships")
     r.add_argument("actor", help="a saved MCOTSK (.pt)")
     r.add_argument("--plot", default=None, help="PNG path for the membership functions")

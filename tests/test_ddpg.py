@@ -72,3 +72,85 @@ def test_shared_actor_learns_from_all_robots_of_a_4_robot_preset():
     search = make_config("multi_4x2", observations=PAPER_OBS, n_neighbours=0, max_steps=15)
     history = train(_actor(), search, DDPGConfig(episodes=2, learning_starts=32, reuse_plume=False))
     assert len(history["episode_reward"]) == 2 and len(history["critic_loss"]) > 0
+
+
+def test_resume_gives_the_same_run_as_no_interruption():
+    from mcofis.ddpg import Trainer
+
+    search = make_config("paper", max_steps=15)
+    cfg = DDPGConfig(episodes=6, learning_starts=32, snapshot_every=3, seed=1)
+    whole = Trainer(_actor(), search, cfg)
+    for _ in range(6):
+        whole.run_episode()
+    first = Trainer(_actor(), search, cfg)
+    for _ in range(3):
+        first.run_episode()
+    saved = first.state_dict()
+    torch.manual_seed(12345)  # whatever happened in between
+    np.random.default_rng(9).random(5)
+    resumed = Trainer(_actor(), search, cfg)
+    resumed.load_state_dict(saved)
+    for _ in range(3):
+        resumed.run_episode()
+    assert resumed.history == whole.history
+    for a, b in zip(resumed.actors[0].state_dict().values(), whole.actors[0].state_dict().values(), strict=True):
+        assert torch.equal(a, b)
+
+
+def test_per_agent_mode_trains_one_actor_per_robot():
+    search = make_config("multi_4x2", observations=PAPER_OBS, n_neighbours=0, max_steps=15)
+    cfg = DDPGConfig(episodes=3, learning_starts=8, batch_size=8, reuse_plume=False)
+    history = train(_actor(), search, cfg, "per_agent")
+    actors = history["actors"]
+    assert len(actors) == 4
+    assert not torch.equal(actors[0].omega, actors[1].omega)  # they learned from different transitions
+    shared = train(_actor(), search, cfg, "shared")
+    assert len(shared["actors"]) == 1
+
+
+def test_ddpg_with_an_mcotsk_actor_learns_a_task_with_a_known_optimum():
+    """One-step task: state s ~ U(-1, 1)^2, reward -(a - s_0)^2, terminal. The optimal action is a = s_0
+    (regret 0); a random action has regret 2/3 on average."""
+    torch.manual_seed(0)
+    rng = np.random.default_rng(0)
+    actor = MCOTSK(MCOTSKConfig(n_outputs=1, output_bounds=((-1.0, 1.0),), output_names=("a",), drop_rule=0.0))
+    actor.init_grid(((-1.0, 1.0), (-1.0, 1.0)))
+    agent = DDPG(actor, DDPGConfig(actor_lr=3e-3, critic_lr=3e-3, critic="mlp", hidden=64, rho=0.95, seed=0))
+    buf = ReplayBuffer(5000, 2, 1)
+    for _ in range(3000):
+        s = rng.uniform(-1, 1, (1, 2)).astype(np.float32)
+        with torch.no_grad():
+            a = np.clip(actor(torch.from_numpy(s)).numpy() + 0.5 * rng.standard_normal((1, 1)), -1, 1)
+        buf.add(s, a, -((a[:, 0] - s[:, 0]) ** 2), s, np.ones(1, np.float32))
+        if buf.count >= 64:
+            agent.update(*buf.sample(64, rng))
+    test = rng.uniform(-1, 1, (500, 2)).astype(np.float32)
+    with torch.no_grad():
+        regret = ((actor(torch.from_numpy(test))[:, 0].numpy() - test[:, 0]) ** 2).mean()
+    assert regret < 0.05, regret
+
+
+def test_train_command_interrupted_and_resumed_equals_one_run(tmp_path, monkeypatch):
+    from mcofis.ddpg import Trainer
+    from odor_marl.cli import main
+
+    args = ["train", "--episodes", "6", "--config", "paper"]
+    assert main([*args, "--out", str(tmp_path / "whole")]) == 0
+    original = Trainer.run_episode
+
+    def interrupted(self):
+        if self.episode == 3:
+            raise KeyboardInterrupt
+        return original(self)
+
+    monkeypatch.setattr(Trainer, "run_episode", interrupted)
+    assert main([*args, "--out", str(tmp_path / "cut")]) == 130
+    monkeypatch.setattr(Trainer, "run_episode", original)
+    assert main([*args, "--out", str(tmp_path / "cut"), "--resume"]) == 0
+    whole = (tmp_path / "whole" / "rewards.csv").read_text()
+    assert whole == (tmp_path / "cut" / "rewards.csv").read_text() and len(whole.splitlines()) == 7
+    assert (tmp_path / "whole" / "fig4_rewards.png").exists() and (tmp_path / "whole" / "snapshots").is_dir()
+    import pytest
+
+    with pytest.raises(ValueError, match="differs"):
+        main(["train", "--episodes", "7", "--out", str(tmp_path / "cut"), "--resume"])
