@@ -158,9 +158,7 @@ class MCOTSK(nn.Module):
     # ---------------------------------------------------------------------------- save / load
     def save(self, path: str | Path) -> Path:
         """Weights and config in one file (atomically)."""
-        with atomic_path(path) as tmp:
-            torch.save({"config": asdict(self.config), "state_dict": self.state_dict()}, tmp)
-        return Path(path)
+        return save_actor(path, self.config, self.state_dict())
 
     @classmethod
     def load(cls, path: str | Path, config: MCOTSKConfig | None = None) -> MCOTSK:
@@ -178,3 +176,11 @@ class MCOTSK(nn.Module):
         mf = [self.centres, self.widths]
         rest = [p for p in self.parameters() if all(p is not q for q in mf)]
         return [{"params": mf, "weight_decay": 0.0}, {"params": rest, "weight_decay": weight_decay}]
+
+
+def save_actor(path: str | Path, config: MCOTSKConfig, state_dict: dict) -> Path:
+    """Write an actor file (what ``MCOTSK.load`` reads) from a config and weights, atomically, without
+    building a model (so no random number is drawn)."""
+    with atomic_path(path) as tmp:
+        torch.save({"config": asdict(config), "state_dict": state_dict}, tmp)
+    return Path(path)

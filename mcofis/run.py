@@ -14,7 +14,7 @@ import torch
 from tqdm.auto import tqdm
 
 from mcofis.ddpg import DDPGConfig, Trainer
-from mcofis.model import MCOTSK, MCOTSKConfig
+from mcofis.model import MCOTSK, MCOTSKConfig, save_actor
 from odor_marl.config import SearchConfig
 from odor_marl.io import atomic_path, write_json
 
@@ -76,9 +76,7 @@ def _snapshot_name(episode: int, robot: int, sharing: str) -> str:
 
 
 def _save_snapshot(trainer: Trainer, state: dict, path: Path) -> None:
-    actor = MCOTSK(trainer.actors[0].config)
-    actor.load_state_dict(state)
-    actor.save(path)
+    save_actor(path, trainer.actors[0].config, state)  # draws no random number: resumed runs stay exact
 
 
 def write_rewards(out: Path, rewards: list[float], window: int = 20) -> None:

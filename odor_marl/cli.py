@@ -193,6 +193,18 @@ def _train(args: argparse.Namespace) -> int:
     return 0
 
 
+def _reproduce(args: argparse.Namespace) -> int:
+    from odor_marl.reproduce import ReproduceConfig, reproduce
+
+    cfg = ReproduceConfig(teacher_trials=args.teacher_trials, episodes=args.episodes, test_trials=args.trials,
+                          snapshot_every=args.snapshot_every)  # fmt: skip
+    t0 = time.perf_counter()
+    report = reproduce(args.out, args.seeds, cfg)
+    print(report.read_text())
+    print(f"done in {time.perf_counter() - t0:.0f} s -> {report}")
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="odor-marl", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -251,6 +263,14 @@ def main(argv: list[str] | None = None) -> int:
         help="override DDPGConfig, SearchConfig or PlumeConfig fields, e.g. --set critic=mlp max_steps=80",
     )
     t.set_defaults(func=_train)
+    q = sub.add_parser("reproduce", help="the paper's whole protocol: data, BC, DDPG, RL-only, 21-model test, report")
+    q.add_argument("--out", default="results/reproduce")
+    q.add_argument("--seeds", type=int, default=1, help="repeat the protocol with seeds 0..S-1")
+    q.add_argument("--episodes", type=int, default=360)
+    q.add_argument("--snapshot-every", type=int, default=20)
+    q.add_argument("--trials", type=int, default=200, help="Monte Carlo trials per model")
+    q.add_argument("--teacher-trials", type=int, default=50)
+    q.set_defaults(func=_reproduce)
     r = sub.add_parser("rules", help="print an actor's rule base in physical units and plot its memberships")
     r.add_argument("actor", help="a saved MCOTSK (.pt)")
     r.add_argument("--plot", default=None, help="PNG path for the membership functions")

@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# The main job: sets up .venv on first use, then runs it. Until the paper reproduction lands this is
-# the plume demo (Figure-2-like snapshot and a GIF in results/plume).
+# The main job: sets up .venv on first use, then reproduces the paper (odor-marl reproduce: teacher data,
+# behaviour cloning, DDPG, RL-only, the 21-model Monte Carlo test, report) into results/reproduce.
+# Extra arguments go to odor-marl reproduce (e.g. --seeds 5). Finished stages are cached.
 source "$(dirname "$0")/env.sh"
-odor-marl plume --out results/plume "$@"
+odor-marl reproduce --out results/reproduce "$@"

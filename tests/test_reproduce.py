@@ -1,0 +1,67 @@
+"""The whole pipeline at toy sizes: every artefact, a well-formed report, the cache, and resume after a kill."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from odor_marl.reproduce import ReproduceConfig, reproduce
+
+TOY = ReproduceConfig(teacher_trials=4, episodes=4, snapshot_every=2, test_trials=8)
+
+
+def _quiet(*_):
+    pass
+
+
+def test_pipeline_writes_every_artefact_and_caches(tmp_path):
+    report = reproduce(tmp_path, seeds=2, cfg=TOY, log=_quiet)
+    text = report.read_text()
+    for label in ("teacher", "supervised only", "supervised + RL", "RL only"):
+        assert f"| {label} |" in text
+    assert "paired t-test" in text and "+-" in text  # two seeds: intervals and the paired test
+    for seed in (0, 1):
+        d = tmp_path / f"seed_{seed}"
+        for f in (
+            "teacher_data/teacher_data.npz",
+            "supervised/actor.pt",
+            "supervised/fig3_loss.png",
+            "supervised_rl/fig4_rewards.png",
+            "supervised_rl/snapshots/actor_ep0004.pt",
+            "rl_only/snapshots/actor_ep0004.pt",
+            "evaluation/metrics.json",
+            "evaluation/trials.csv",
+            "evaluation/fig2_plume.png",
+            "evaluation/fig5_models.png",
+            "evaluation/fig6_trajectory.png",
+        ):
+            assert (d / f).exists(), f
+        models = json.loads((d / "evaluation" / "metrics.json").read_text())["metrics"]
+        assert list(models) == ["teacher", "snapshot 0", "snapshot 2", "snapshot 4", "RL only"]
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert set(summary["table"]) == {"teacher", "supervised only", "supervised + RL", "RL only"}
+    stamp = {p: p.stat().st_mtime_ns for p in tmp_path.rglob("*.pt")}
+    reproduce(tmp_path, seeds=2, cfg=TOY, log=_quiet)  # everything cached: nothing is rewritten
+    assert {p: p.stat().st_mtime_ns for p in tmp_path.rglob("*.pt")} == stamp
+
+
+def test_a_killed_run_resumes_to_the_same_result(tmp_path, monkeypatch):
+    from mcofis.ddpg import Trainer
+
+    reproduce(tmp_path / "whole", seeds=1, cfg=TOY, log=_quiet)
+    original = Trainer.run_episode
+
+    def killed(self):
+        if self.episode == 2:
+            raise KeyboardInterrupt
+        return original(self)
+
+    monkeypatch.setattr(Trainer, "run_episode", killed)
+    with pytest.raises(KeyboardInterrupt):
+        reproduce(tmp_path / "cut", seeds=1, cfg=TOY, log=_quiet)
+    monkeypatch.setattr(Trainer, "run_episode", original)
+    reproduce(tmp_path / "cut", seeds=1, cfg=TOY, log=_quiet)
+    whole = json.loads((tmp_path / "whole" / "seed_0" / "evaluation" / "metrics.json").read_text())["metrics"]
+    cut = json.loads((tmp_path / "cut" / "seed_0" / "evaluation" / "metrics.json").read_text())["metrics"]
+    assert whole == cut
