@@ -196,8 +196,9 @@ def _train(args: argparse.Namespace) -> int:
 def _reproduce(args: argparse.Namespace) -> int:
     from odor_marl.reproduce import ReproduceConfig, reproduce
 
+    overrides = tuple(_parse_set(args.set).items())
     cfg = ReproduceConfig(teacher_trials=args.teacher_trials, episodes=args.episodes, test_trials=args.trials,
-                          snapshot_every=args.snapshot_every)  # fmt: skip
+                          snapshot_every=args.snapshot_every, overrides=overrides)  # fmt: skip
     t0 = time.perf_counter()
     report = reproduce(args.out, args.seeds, cfg)
     print(report.read_text())
@@ -270,6 +271,13 @@ def main(argv: list[str] | None = None) -> int:
     q.add_argument("--snapshot-every", type=int, default=20)
     q.add_argument("--trials", type=int, default=200, help="Monte Carlo trials per model")
     q.add_argument("--teacher-trials", type=int, default=50)
+    q.add_argument(
+        "--set",
+        nargs="*",
+        default=[],
+        metavar="KEY=VALUE",
+        help="ablation: SearchConfig/PlumeConfig fields for both envs, e.g. --set vertical_dispersion=false",
+    )
     q.set_defaults(func=_reproduce)
     r = sub.add_parser("rules", help="print an actor's rule base in physical units and plot its memberships")
     r.add_argument("actor", help="a saved MCOTSK (.pt)")

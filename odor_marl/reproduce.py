@@ -17,6 +17,7 @@ import numpy as np
 from scipy import stats
 
 from odor_marl.config import make_config
+from odor_marl.evaluation import wilson_interval
 from odor_marl.io import write_json
 
 #: The paper's figures (read off its Figure 5 and text), for the report.
@@ -32,6 +33,12 @@ class ReproduceConfig:
     train_config: str = "paper"
     test_config: str = "paper_test"
     rho: float = 0.9
+    overrides: tuple[tuple[str, object], ...] = ()  # (field, value) applied to both envs, for ablations
+
+    def search_configs(self):
+        """The resolved training and test configs."""
+        extra = dict(self.overrides)
+        return make_config(self.train_config, **extra), make_config(self.test_config, **extra)
 
 
 def _stage(folder: Path, settings: dict, outputs: list[str]) -> bool:
@@ -59,8 +66,8 @@ def run_seed(out: Path, seed: int, cfg: ReproduceConfig, log=print) -> dict:
     from odor_marl.plume import FilamentPlume
     from odor_marl.plume.render import save_snapshot
 
-    base = {"seed": seed, **asdict(cfg)}
-    train_search, test_search = make_config(cfg.train_config), make_config(cfg.test_config)
+    base = json.loads(json.dumps({"seed": seed, **asdict(cfg)}))
+    train_search, test_search = cfg.search_configs()
 
     data_dir = out / "teacher_data"
     settings = {**base, "stage": "teacher_data"}
@@ -150,14 +157,22 @@ def summarise(per_seed: dict[int, dict], cfg: ReproduceConfig) -> tuple[dict, st
 
     lines.append(f"# Reproduction of Chen et al. (2022): {len(seeds)} seed(s) {seeds}, {cfg.test_trials} test trials "
                  f"on `{cfg.test_config}`, {cfg.episodes} RL episodes\n")  # fmt: skip
-    lines.append("| model | paper success | our success | median steps | median distance overhead |")
-    lines.append("|---|---|---|---|---|")
-    for label, row in table.items():
-        lines.append(f"| {label} | {PAPER[label]} | {fmt(row['success'], True)} | {fmt(row['steps'], False)} | "
-                     f"{fmt(row['overhead'], False)} |")  # fmt: skip
+    if cfg.overrides:
+        lines.append(f"Ablation: {dict(cfg.overrides)} in both envs.\n")
+    lines.append("| model | paper success | our success | all trials pooled (Wilson 95 % CI) | median steps | "
+                 "median distance overhead |")  # fmt: skip
+    lines.append("|---|---|---|---|---|---|")
+    for label, key in arms.items():
+        row = table[label]
+        n = sum(per_seed[s][key]["trials"] for s in seeds)
+        k = round(sum(per_seed[s][key]["success_rate"] * per_seed[s][key]["trials"] for s in seeds))
+        lo, hi = wilson_interval(k, n)
+        row["pooled"] = {"successes": k, "trials": n, "ci": [lo, hi]}
+        lines.append(f"| {label} | {PAPER[label]} | {fmt(row['success'], True)} | {k}/{n} ({100 * lo:.1f}-"
+                     f"{100 * hi:.1f} %) | {fmt(row['steps'], False)} | {fmt(row['overhead'], False)} |")  # fmt: skip
     lines.append("")
-    lines.append("Intervals: 95 % t-intervals over seeds (none with one seed; per-seed Wilson intervals are in "
-                 "`seed_*/evaluation/metrics.json`). Figures per seed: `evaluation/fig2_plume.png`, "
+    lines.append("Intervals: +- are 95 % t-intervals over seeds (none with one seed); per-seed Wilson intervals are in "
+                 "`seed_*/evaluation/metrics.json`. Figures per seed: `evaluation/fig2_plume.png`, "
                  "`supervised/fig3_loss.png`, `supervised_rl/fig4_rewards.png`, `evaluation/fig5_models.png`, "
                  "`evaluation/fig6_trajectory.png`.")  # fmt: skip
     if paired is not None:
@@ -168,9 +183,9 @@ def summarise(per_seed: dict[int, dict], cfg: ReproduceConfig) -> tuple[dict, st
 def reproduce(out: str | Path, seeds: int = 1, cfg: ReproduceConfig | None = None, log=print) -> Path:
     cfg = cfg or ReproduceConfig()
     out = Path(out)
+    train, test = cfg.search_configs()
     write_json(out / "config.json", {"reproduce": asdict(cfg), "seeds": list(range(seeds)),
-                                     "train": make_config(cfg.train_config).to_dict(),
-                                     "test": make_config(cfg.test_config).to_dict()})  # fmt: skip
+                                     "train": train.to_dict(), "test": test.to_dict()})  # fmt: skip
     per_seed = {s: run_seed(out / f"seed_{s}", s, cfg, log) for s in range(seeds)}
     summary, report = summarise(per_seed, cfg)
     write_json(out / "summary.json", summary)

@@ -26,7 +26,53 @@ def world_seeds(seed: int | Sequence[int], batch_size: int) -> np.ndarray:
     return seeds.astype(np.int64)
 
 
-class FilamentPlume:
+class SourcesFromConfig:
+    """``n_sources``, ``source_positions`` and ``sensor_scale`` of a plume that holds a ``PlumeConfig``."""
+
+    config: PlumeConfig
+
+    @property
+    def n_sources(self) -> int:
+        return self.config.n_sources
+
+    @property
+    def source_positions(self) -> np.ndarray:
+        """(K, 2) source positions (m)."""
+        return np.array(self.config.sources, dtype=float)
+
+    @property
+    def sensor_scale(self) -> float:
+        return self.config.sensor_scale
+
+
+class PuffQueries(SourcesFromConfig):
+    """The ``PlumeModel`` queries of a plume made of a ``WindField`` (``wind``) and a ``PuffSet`` (``puffs``)."""
+
+    batch_size: int
+    wind: WindField
+    puffs: PuffSet
+
+    def wind_at(self, points: np.ndarray) -> np.ndarray:
+        """Wind (m/s) at ``points`` (B, Q, 2) -> (B, Q, 2)."""
+        points = check_points(points, self.batch_size)
+        return self.wind.velocity_at(points[..., 0], points[..., 1])
+
+    def concentration_at(self, points: np.ndarray, per_source: bool = False) -> np.ndarray:
+        """Concentration (model units) at ``points`` (B, Q, 2) on z = 0 -> (B, Q), or (B, Q, K) per source."""
+        points = check_points(points, self.batch_size)
+        return self.puffs.concentration_at(points[..., 0], points[..., 1], per_source)
+
+    def concentration_grid(self, xs: np.ndarray, ys: np.ndarray, world: int = 0) -> np.ndarray:
+        """Concentration (model units) of one world on the grid ys x xs -> (len(ys), len(xs))."""
+        return self.puffs.concentration_grid(world, np.asarray(xs, float), np.asarray(ys, float))
+
+    @property
+    def n_live(self) -> np.ndarray:
+        """(B,) live puffs per world."""
+        return self.puffs.n_live
+
+
+class FilamentPlume(PuffQueries):
     """B independent filament plumes sharing one config (the ``PlumeModel`` protocol).
 
     World b of a batch reset with seeds s gives bit-identical results to a batch of one reset with s[b].
@@ -48,19 +94,6 @@ class FilamentPlume:
         self.time = 0.0
         self._step = 0
         self._keys: np.ndarray | None = None
-
-    @property
-    def n_sources(self) -> int:
-        return self.config.n_sources
-
-    @property
-    def source_positions(self) -> np.ndarray:
-        """(K, 2) source positions (m)."""
-        return np.array(self.config.sources, dtype=float)
-
-    @property
-    def sensor_scale(self) -> float:
-        return self.config.sensor_scale
 
     def reset(self, seed: int | Sequence[int]) -> None:
         """Start every world afresh from its seed and run the warm-up (``warmup_time`` s)."""
@@ -89,25 +122,6 @@ class FilamentPlume:
             self.puffs.transport(keys[:, _TRANSPORT], self._step, dt, self.wind.velocity_at)
             self._step += 1
             self.time += dt
-
-    def wind_at(self, points: np.ndarray) -> np.ndarray:
-        """Wind (m/s) at ``points`` (B, Q, 2) -> (B, Q, 2)."""
-        points = check_points(points, self.batch_size)
-        return self.wind.velocity_at(points[..., 0], points[..., 1])
-
-    def concentration_at(self, points: np.ndarray, per_source: bool = False) -> np.ndarray:
-        """Concentration (model units) at ``points`` (B, Q, 2) on z = 0 -> (B, Q), or (B, Q, K) per source."""
-        points = check_points(points, self.batch_size)
-        return self.puffs.concentration_at(points[..., 0], points[..., 1], per_source)
-
-    def concentration_grid(self, xs: np.ndarray, ys: np.ndarray, world: int = 0) -> np.ndarray:
-        """Concentration (model units) of one world on the grid ys x xs -> (len(ys), len(xs))."""
-        return self.puffs.concentration_grid(world, np.asarray(xs, float), np.asarray(ys, float))
-
-    @property
-    def n_live(self) -> np.ndarray:
-        """(B,) live puffs per world."""
-        return self.puffs.n_live
 
 
 def check_points(points: np.ndarray, batch_size: int) -> np.ndarray:

@@ -23,9 +23,10 @@ from collections.abc import Sequence
 import numpy as np
 
 from odor_marl.plume.config import PlumeConfig
+from odor_marl.plume.filament import SourcesFromConfig
 
 
-class GaussianPlume:
+class GaussianPlume(SourcesFromConfig):
     """Time-invariant mean plume of every source in the config's mean wind (noise ignored)."""
 
     def __init__(self, config: PlumeConfig | None = None, batch_size: int = 1) -> None:
@@ -33,18 +34,9 @@ class GaussianPlume:
         if self.config.wind_speed <= 0:
             raise ValueError("wind_speed must be > 0 for a Gaussian plume")
         self.batch_size = int(batch_size)
-        self.sensor_scale = self.config.sensor_scale
         d = self.config.wind_direction
         self._along = np.array([np.cos(d), np.sin(d)])
         self.time = 0.0
-
-    @property
-    def n_sources(self) -> int:
-        return self.config.n_sources
-
-    @property
-    def source_positions(self) -> np.ndarray:
-        return np.array(self.config.sources, dtype=float)
 
     def reset(self, seed: int | Sequence[int]) -> None:
         self.time = 0.0

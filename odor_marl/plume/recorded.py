@@ -13,12 +13,12 @@ from collections.abc import Sequence
 import numpy as np
 
 from odor_marl.plume.config import PlumeConfig, steps
-from odor_marl.plume.filament import FilamentPlume, check_points, world_seeds
+from odor_marl.plume.filament import FilamentPlume, PuffQueries, world_seeds
 from odor_marl.plume.puffs import PuffSet
 from odor_marl.plume.wind import WindField
 
 
-class RecordedPlume:
+class RecordedPlume(PuffQueries):
     """``n_intervals`` + 1 snapshots, ``interval`` s apart, of B worlds reset with ``seed``.
 
     Memory: 5 x 8 bytes x B x (live puffs) per snapshot: ~3 MB for B = 200 at the paper's settings, so
@@ -31,15 +31,14 @@ class RecordedPlume:
         live.reset(seed=seed)
         self.config = config
         self.batch_size = batch_size
-        self.sensor_scale = config.sensor_scale
         self.seeds = world_seeds(seed, batch_size)
         self.interval = float(interval)
         self._frames = [self._snapshot(live)]
         for _ in range(n_intervals):
             live.advance(interval)
             self._frames.append(self._snapshot(live))
-        self._puffs = PuffSet(config)
-        self._wind = WindField(config)
+        self.puffs = PuffSet(config)
+        self.wind = WindField(config)
         self.index = 0
         self._load()
 
@@ -50,18 +49,10 @@ class RecordedPlume:
 
     def _load(self) -> None:
         data, n_live, grid = self._frames[self.index]
-        self._puffs.data = data
-        self._puffs.x, self._puffs.y, self._puffs.z, self._puffs.r_sq, self._puffs.source = data
-        self._puffs.n_live = n_live
-        self._wind.grid = grid
-
-    @property
-    def n_sources(self) -> int:
-        return self.config.n_sources
-
-    @property
-    def source_positions(self) -> np.ndarray:
-        return np.array(self.config.sources, dtype=float)
+        self.puffs.data = data
+        self.puffs.x, self.puffs.y, self.puffs.z, self.puffs.r_sq, self.puffs.source = data
+        self.puffs.n_live = n_live
+        self.wind.grid = grid
 
     @property
     def time(self) -> float:
@@ -85,15 +76,3 @@ class RecordedPlume:
             raise ValueError(f"advance past the end of the recording ({self.duration:.1f} s)")
         self.index += k
         self._load()
-
-    def wind_at(self, points: np.ndarray) -> np.ndarray:
-        points = check_points(points, self.batch_size)
-        return self._wind.velocity_at(points[..., 0], points[..., 1])
-
-    def concentration_at(self, points: np.ndarray, per_source: bool = False) -> np.ndarray:
-        points = check_points(points, self.batch_size)
-        return self._puffs.concentration_at(points[..., 0], points[..., 1], per_source)
-
-    def concentration_grid(self, xs: np.ndarray, ys: np.ndarray, world: int = 0) -> np.ndarray:
-        """Concentration of one world on the grid ys x xs (for pictures)."""
-        return self._puffs.concentration_grid(world, np.asarray(xs, float), np.asarray(ys, float))
