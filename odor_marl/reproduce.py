@@ -3,7 +3,8 @@
 Per seed: teacher data (50 trials of the teacher on ``paper``) -> supervised MCOTSK -> DDPG for 360
 episodes with a snapshot every 20 -> the RL-only arm with the same budget -> the Monte Carlo test of the
 21 models (teacher; snapshots 0, 20, ..., 360; RL-only) on ``paper_test``, 200 trials each, common random
-numbers. Stages write into ``<out>/seed_<s>/``; a stage whose outputs exist for the same settings
+numbers; protocol seed s tests on trials s * 200, ..., s * 200 + 199, so seeds see disjoint test sets.
+Stages write into ``<out>/seed_<s>/``; a stage whose outputs exist for the same settings
 (``stage.json``) is skipped, and the training stage resumes from its checkpoint.
 """
 
@@ -101,7 +102,8 @@ def run_seed(out: Path, seed: int, cfg: ReproduceConfig, log=print) -> dict:
         log(f"seed {seed}: {arm} trained")
 
     eval_dir = out / "evaluation"
-    settings = {**base, "stage": "evaluation"}
+    test_seed = seed * cfg.test_trials  # disjoint test trials per protocol seed (seed 0: trials 0..199)
+    settings = {**base, "stage": "evaluation", "test_seed": test_seed}
     if not _stage(eval_dir, settings, ["metrics.json"]):
         policies = {"teacher": FuzzyLevyTaxis()}
         for ep in range(0, cfg.episodes + 1, cfg.snapshot_every):
@@ -109,11 +111,11 @@ def run_seed(out: Path, seed: int, cfg: ReproduceConfig, log=print) -> dict:
                                                                     f"actor_ep{ep:04d}.pt"))  # fmt: skip
         policies["RL only"] = ActorController(MCOTSK.load(out / "rl_only" / "snapshots" /
                                                           f"actor_ep{cfg.episodes:04d}.pt"))  # fmt: skip
-        plume = record_plume(test_search, cfg.test_trials, seed)
-        raw = {n: run_trials(c, test_search, cfg.test_trials, seed, record=True, plume=plume)
+        plume = record_plume(test_search, cfg.test_trials, test_seed)
+        raw = {n: run_trials(c, test_search, cfg.test_trials, test_seed, record=True, plume=plume)
                for n, c in policies.items()}  # fmt: skip
         results = {n: metrics(t, test_search) for n, t in raw.items()}
-        save_results(eval_dir, results, raw, test_search, seed)
+        save_results(eval_dir, results, raw, test_search, test_seed)
         plot_comparison(results, raw, eval_dir / "fig5_models.png")
         final = raw[f"snapshot {cfg.episodes}"]
         solved = np.flatnonzero(final.success)
