@@ -111,3 +111,21 @@ def plot_losses(history: dict[str, list[float]], path) -> None:
     with atomic_path(path) as tmp:
         fig.savefig(tmp, dpi=100)
     plt.close(fig)
+
+
+def save_run(folder, actor: MCOTSK, history: dict) -> None:
+    """A supervised run's files: ``actor.pt``, ``loss.csv`` (per epoch), ``fig3_loss.png``, ``history.json``."""
+    import csv
+    from pathlib import Path
+
+    from odor_marl.io import atomic_path, write_json
+
+    folder = Path(folder)
+    actor.save(folder / "actor.pt")
+    with atomic_path(folder / "loss.csv") as tmp, tmp.open("w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["epoch", "train_mse", "validation_mse"])
+        for e, (a, b) in enumerate(zip(history["train"], history["validation"], strict=True)):
+            w.writerow([e, f"{a:.6g}", f"{b:.6g}"])
+    plot_losses(history, folder / "fig3_loss.png")
+    write_json(folder / "history.json", history)

@@ -35,8 +35,6 @@ def _plume(args: argparse.Namespace) -> int:
 
 
 def _episode(args: argparse.Namespace) -> int:
-    import numpy as np
-
     from odor_marl.config import make_config
     from odor_marl.env import OdorSearchEnv
     from odor_marl.rendering import save_video
@@ -57,7 +55,7 @@ def _episode(args: argparse.Namespace) -> int:
 def _evaluate(args: argparse.Namespace) -> int:
     from baselines import CONTROLLERS
     from odor_marl.config import make_config
-    from odor_marl.evaluation import metrics, paired_test, record_plume, run_trials, save_results
+    from odor_marl.evaluation import median_success_trial, metrics, paired_test, record_plume, run_trials, save_results
     from odor_marl.figures import plot_comparison, plot_trajectory, trial_video
 
     unknown = [p for p in args.policies if p not in CONTROLLERS]
@@ -91,8 +89,7 @@ def _evaluate(args: argparse.Namespace) -> int:
     folder = save_results(args.out, results, raw, config, args.seed)
     plot_comparison(results, raw, folder / "fig5_comparison.png")
     first = raw[args.policies[0]]
-    solved = np.flatnonzero(first.success)
-    trial = int(solved[np.argsort(first.steps[solved, 0])[len(solved) // 2]]) if solved.size else 0
+    trial = median_success_trial(first)
     plot_trajectory(plume, first, config, trial, folder / "fig6_trajectory.png")
     trial_video(plume, first, config, trial, folder / "fig6_trajectory.gif")
     print(
@@ -116,13 +113,8 @@ def _collect(args: argparse.Namespace) -> int:
 
 
 def _bc(args: argparse.Namespace) -> int:
-    import csv
-
-    import numpy as np
-
     from mcofis.model import MCOTSKConfig
-    from mcofis.supervised import SupervisedConfig, plot_losses, train_supervised
-    from odor_marl.io import atomic_path
+    from mcofis.supervised import SupervisedConfig, save_run, train_supervised
 
     with np.load(args.data) as data:
         inputs, targets = data["state"], data["action"]
@@ -131,13 +123,7 @@ def _bc(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     actor, history = train_supervised(inputs, targets, model_cfg, train_cfg)
     out = Path(args.out)
-    actor.save(out / "actor.pt")
-    with atomic_path(out / "loss.csv") as tmp, tmp.open("w", newline="") as f:
-        w = csv.writer(f)
-        w.writerow(["epoch", "train_mse", "validation_mse"])
-        for e, (a, b) in enumerate(zip(history["train"], history["validation"], strict=True)):
-            w.writerow([e, f"{a:.6g}", f"{b:.6g}"])
-    plot_losses(history, out / "fig3_loss.png")
+    save_run(out, actor, history)
     const = float(((targets - targets.mean(0)) ** 2).mean())
     write_json(out / "config.json", {"data": str(args.data), "model": asdict(model_cfg),
                                       "training": history["config"]})  # fmt: skip

@@ -82,6 +82,13 @@ def run_trials(
                   core.found_step.copy(), np.array(path) if record else None)  # fmt: skip
 
 
+def median_success_trial(trials: Trials) -> int:
+    """Index of the successful trial with the median number of steps (the "typical" trial of Figure 6);
+    trial 0 if none succeeded."""
+    solved = np.flatnonzero(trials.success)
+    return int(solved[np.argsort(trials.steps[solved, 0])[len(solved) // 2]]) if solved.size else 0
+
+
 def wilson_interval(successes: int, n: int, z: float = 1.96) -> tuple[float, float]:
     """Wilson score interval of a binomial proportion."""
     if n == 0:

@@ -60,9 +60,9 @@ def run_seed(out: Path, seed: int, cfg: ReproduceConfig, log=print) -> dict:
     from mcofis.ddpg import DDPGConfig
     from mcofis.model import MCOTSK
     from mcofis.run import run_training
-    from mcofis.supervised import SupervisedConfig, plot_losses, train_supervised
+    from mcofis.supervised import SupervisedConfig, save_run, train_supervised
     from odor_marl.datasets import collect_pairs, save_pairs
-    from odor_marl.evaluation import metrics, record_plume, run_trials, save_results
+    from odor_marl.evaluation import median_success_trial, metrics, record_plume, run_trials, save_results
     from odor_marl.figures import plot_comparison, plot_trajectory
     from odor_marl.plume import FilamentPlume
     from odor_marl.plume.render import save_snapshot
@@ -84,9 +84,7 @@ def run_seed(out: Path, seed: int, cfg: ReproduceConfig, log=print) -> dict:
     settings = {**base, "stage": "supervised"}
     if not _stage(bc_dir, settings, ["actor.pt"]):
         actor, history = train_supervised(inputs, targets, config=SupervisedConfig(seed=seed))
-        actor.save(bc_dir / "actor.pt")
-        plot_losses(history, bc_dir / "fig3_loss.png")
-        write_json(bc_dir / "history.json", history)
+        save_run(bc_dir, actor, history)
         _finish(bc_dir, settings)
     log(f"seed {seed}: supervised MCOTSK")
 
@@ -118,9 +116,7 @@ def run_seed(out: Path, seed: int, cfg: ReproduceConfig, log=print) -> dict:
         save_results(eval_dir, results, raw, test_search, test_seed)
         plot_comparison(results, raw, eval_dir / "fig5_models.png")
         final = raw[f"snapshot {cfg.episodes}"]
-        solved = np.flatnonzero(final.success)
-        trial = int(solved[np.argsort(final.steps[solved, 0])[len(solved) // 2]]) if solved.size else 0
-        plot_trajectory(plume, final, test_search, trial, eval_dir / "fig6_trajectory.png")
+        plot_trajectory(plume, final, test_search, median_success_trial(final), eval_dir / "fig6_trajectory.png")
         snapshot = FilamentPlume(train_search.plume)
         snapshot.reset(seed=seed)
         save_snapshot(snapshot, eval_dir / "fig2_plume.png")
