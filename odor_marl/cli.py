@@ -55,7 +55,7 @@ def _episode(args: argparse.Namespace) -> int:
 def _evaluate(args: argparse.Namespace) -> int:
     from baselines import CONTROLLERS
     from odor_marl.config import make_config
-    from odor_marl.evaluation import median_success_trial, metrics, paired_test, record_plume, run_trials, save_results
+    from odor_marl.evaluation import evaluate, median_success_trial, paired_test, record_plume, save_results
     from odor_marl.figures import plot_comparison, plot_trajectory, trial_video
 
     unknown = [p for p in args.policies if p not in CONTROLLERS]
@@ -65,9 +65,8 @@ def _evaluate(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     plume = record_plume(config, args.trials, args.seed)
     t_plume = time.perf_counter() - t0
-    raw = {p: run_trials(CONTROLLERS[p](), config, args.trials, args.seed, record=True, progress=True, plume=plume)
-           for p in args.policies}  # fmt: skip
-    results = {p: metrics(t, config) for p, t in raw.items()}
+    policies = {p: CONTROLLERS[p]() for p in args.policies}
+    results, raw = evaluate(policies, config, args.trials, args.seed, record=True, plume=plume)
     print(f"plume recorded in {t_plume:.1f} s, then {(time.perf_counter() - t0 - t_plume) / len(raw):.2f} s per policy")
     print(f"{args.trials} trials per policy on {args.config}, seeds {args.seed}..{args.seed + args.trials - 1}: "
           f"{time.perf_counter() - t0:.1f} s")  # fmt: skip

@@ -160,15 +160,17 @@ def paired_test(a: Trials, b: Trials) -> dict[str, float]:
 
 def evaluate(
     policies: dict[str, Controller], config: str | SearchConfig = "paper_test", trials: int = 200, seed: int = 0,
-    progress: bool = True, reuse_plume: bool = True, record: bool = False,
+    progress: bool = True, reuse_plume: bool = True, record: bool = False, plume: RecordedPlume | None = None,
 ) -> tuple[dict[str, dict], dict[str, Trials]]:  # fmt: skip
     """Metrics and raw trials of every policy, all on trial seeds seed, ..., seed + trials - 1.
 
     With ``reuse_plume`` the plume of the trials is simulated once and replayed for every policy
-    (identical results, one plume simulation instead of one per policy). ``record`` keeps trajectories.
+    (identical results, one plume simulation instead of one per policy); pass ``plume`` (from
+    ``record_plume``) to supply that recording yourself. ``record`` keeps trajectories.
     """
     config = make_config(config)
-    plume = record_plume(config, trials, seed) if reuse_plume else None
+    if plume is None and reuse_plume:
+        plume = record_plume(config, trials, seed)
     raw = {name: run_trials(c, config, trials, seed, record, progress, plume) for name, c in policies.items()}
     return {name: metrics(t, config) for name, t in raw.items()}, raw
 

@@ -62,7 +62,7 @@ def run_seed(out: Path, seed: int, cfg: ReproduceConfig, log=print) -> dict:
     from mcofis.run import run_training
     from mcofis.supervised import SupervisedConfig, save_run, train_supervised
     from odor_marl.datasets import collect_pairs, save_pairs
-    from odor_marl.evaluation import median_success_trial, metrics, record_plume, run_trials, save_results
+    from odor_marl.evaluation import evaluate, median_success_trial, record_plume, save_results
     from odor_marl.figures import plot_comparison, plot_trajectory
     from odor_marl.plume import FilamentPlume
     from odor_marl.plume.render import save_snapshot
@@ -110,9 +110,7 @@ def run_seed(out: Path, seed: int, cfg: ReproduceConfig, log=print) -> dict:
         policies["RL only"] = ActorController(MCOTSK.load(out / "rl_only" / "snapshots" /
                                                           f"actor_ep{cfg.episodes:04d}.pt"))  # fmt: skip
         plume = record_plume(test_search, cfg.test_trials, test_seed)
-        raw = {n: run_trials(c, test_search, cfg.test_trials, test_seed, record=True, plume=plume)
-               for n, c in policies.items()}  # fmt: skip
-        results = {n: metrics(t, test_search) for n, t in raw.items()}
+        results, raw = evaluate(policies, test_search, cfg.test_trials, test_seed, False, record=True, plume=plume)
         save_results(eval_dir, results, raw, test_search, test_seed)
         plot_comparison(results, raw, eval_dir / "fig5_models.png")
         final = raw[f"snapshot {cfg.episodes}"]
