@@ -108,13 +108,9 @@ class WindField:
         self.mean = config.wind_speed * np.array([np.cos(config.wind_direction), np.sin(config.wind_direction)])
         self.noise = ColouredNoise(config)
         self.substeps = round(config.wind_dt / config.noise_dt)
-        # Ghost-ring nodes and their bilinear weights on the 4 corners (tl, tr, bl, br) = index
-        # (0, 0), (-1, 0), (0, -1), (-1, -1): on each edge this is pompy's linear ramp.
-        ix, iy = np.meshgrid(np.arange(nx + 2), np.arange(ny + 2), indexing="ij")
-        ring = (ix == 0) | (ix == nx + 1) | (iy == 0) | (iy == ny + 1)
-        self._ring = (ix[ring], iy[ring])
-        sx, sy = ix[ring] / (nx + 1), iy[ring] / (ny + 1)
-        self._ring_w = np.stack([(1 - sx) * (1 - sy), sx * (1 - sy), (1 - sx) * sy, sx * sy])  # (4, n_ring)
+        # Ghost-ring ramps: node i of an edge of n nodes sits at fraction i / (n - 1) from its first corner.
+        self._ramp_x = np.linspace(0.0, 1.0, nx + 2)
+        self._ramp_y = np.linspace(0.0, 1.0, ny + 2)
         self.grid = np.zeros((2, 0, nx + 2, ny + 2))
         self._noise_step = 0
 
@@ -132,32 +128,56 @@ class WindField:
         self._set_ring(self.noise.state[..., 0])
 
     def _set_ring(self, noise: np.ndarray) -> None:
-        """Ghost ring from corner noise (B, 8): corners = mean + noise, linear along each edge."""
+        """Ghost ring from corner noise (B, 8): corners = mean + noise, linear along each edge (pompy's ramp).
+
+        Corners tl, tr, bl, br sit at grid index (0, 0), (-1, 0), (0, -1), (-1, -1).
+        """
         corners = noise.reshape(-1, 2, 4) + self.mean[None, :, None]  # (B, component, corner)
-        w = self._ring_w
-        ring = corners[..., 0:1] * w[0] + corners[..., 1:2] * w[1] + corners[..., 2:3] * w[2] + corners[..., 3:4] * w[3]
-        self.grid[:, :, self._ring[0], self._ring[1]] = ring.transpose(1, 0, 2)
+        tl, tr, bl, br = corners.transpose(2, 1, 0)[..., None]  # each (2, B, 1)
+        rx, ry = self._ramp_x, self._ramp_y
+        f = self.grid
+        f[:, :, :, 0] = tl + (tr - tl) * rx  # (2, B, n_x + 2)
+        f[:, :, :, -1] = bl + (br - bl) * rx
+        f[:, :, 0, :] = tl + (bl - tl) * ry
+        f[:, :, -1, :] = tr + (br - tr) * ry
 
     def advance(self, n_steps: int) -> None:
         """Take ``n_steps`` wind steps of ``wind_dt`` (each: noise, ghost ring, interior PDE)."""
         if n_steps == 0:
             return
         kx, ky = self.config.wind_diffusivity
-        cx, cy = 0.5 / self.dx, 0.5 / self.dy
-        lx, ly = 0.5 * kx / self.dx**2, 0.5 * ky / self.dy**2
         dt = self.config.wind_dt
+        # Coefficients of the Euler update with dt folded in (centred differences).
+        adv_x, adv_y = -0.5 * dt / self.dx, -0.5 * dt / self.dy
+        dif_x, dif_y = 0.5 * kx * dt / self.dx**2, 0.5 * ky * dt / self.dy**2
+        dif_c = -2.0 * (dif_x + dif_y)
         corner_noise = self.noise.run(self.key, self._noise_step, n_steps * self.substeps, self.substeps)
         self._noise_step += n_steps * self.substeps
         f = self.grid
         inner = f[:, :, 1:-1, 1:-1]
+        east, west = f[:, :, 2:, 1:-1], f[:, :, :-2, 1:-1]
+        north, south = f[:, :, 1:-1, 2:], f[:, :, 1:-1, :-2]
+        # In-place arithmetic on preallocated buffers: this loop is the plume's hot path.
+        change, term = np.empty(inner.shape), np.empty(inner.shape)
+        u_adv, v_adv = np.empty(inner.shape[1:]), np.empty(inner.shape[1:])
         for noise in corner_noise:
             self._set_ring(noise)
-            east, west = f[:, :, 2:, 1:-1], f[:, :, :-2, 1:-1]
-            north, south = f[:, :, 1:-1, 2:], f[:, :, 1:-1, :-2]
-            twice = 2.0 * inner
-            dfdt = (east + west - twice) * lx + (north + south - twice) * ly
-            dfdt -= inner[0] * ((east - west) * cx) + inner[1] * ((north - south) * cy)
-            inner += dt * dfdt
+            np.multiply(inner[0], adv_x, out=u_adv)
+            np.multiply(inner[1], adv_y, out=v_adv)
+            np.subtract(east, west, out=change)  # advection -u df/dx - v df/dy
+            change *= u_adv
+            np.subtract(north, south, out=term)
+            term *= v_adv
+            change += term
+            np.add(east, west, out=term)  # diffusion k_x/2 d2f/dx2 + k_y/2 d2f/dy2
+            term *= dif_x
+            change += term
+            np.add(north, south, out=term)
+            term *= dif_y
+            change += term
+            np.multiply(inner, dif_c, out=term)
+            change += term
+            inner += change
 
     def velocity_at(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
         """Wind (m/s) at points x, y of shape (B, n) (one row per world); returns shape (B, n, 2).
