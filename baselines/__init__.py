@@ -9,6 +9,7 @@ from baselines.fuzzy_levy_taxis import FuzzyLevyTaxis
 from baselines.levy_walk import LevyWalk
 from baselines.random_walk import RandomWalk
 from baselines.surge_cast import SurgeCast
+from baselines.upwind import Upwind
 
 #: Name -> class, as the command line names them.
 CONTROLLERS = {
@@ -17,6 +18,7 @@ CONTROLLERS = {
     "random_walk": RandomWalk,
     "chemotaxis": Chemotaxis,
     "surge_cast": SurgeCast,
+    "upwind": Upwind,
 }
 
-__all__ = ["CONTROLLERS", "Chemotaxis", "FuzzyLevyTaxis", "LevyWalk", "RandomWalk", "SurgeCast"]
+__all__ = ["CONTROLLERS", "Chemotaxis", "FuzzyLevyTaxis", "LevyWalk", "RandomWalk", "SurgeCast", "Upwind"]

@@ -17,6 +17,19 @@ from odor_marl.checks import check_choice, check_int, check_number
 from odor_marl.plume.config import PlumeConfig
 
 ACTION_MODELS = ("levy", "direct")
+#: The robots' sensor drops each puff beyond 3 puff radii, as pompy's ConcentrationArrayGenerator
+#: (``kernel_rad_mult=3``) does, from whose arrays the authors' robots read. The exact Gaussian sum
+#: (``conc_cutoff=None``, pompy's point sampler) also carries tails down to 1e-300 that no sensor
+#: detects; a controller keyed to the sign of dC then tracks the plume from metres away (measured in
+#: README, section "Calibrating the teacher"), so the task's default is the authors' truncation.
+SENSOR_CUTOFF = 3.0
+
+
+def task_plume(**fields: Any) -> PlumeConfig:
+    """A ``PlumeConfig`` with the search task's sensor cut-off (``SENSOR_CUTOFF``) unless ``fields`` set one."""
+    return PlumeConfig(**({"conc_cutoff": SENSOR_CUTOFF} | fields))
+
+
 REWARDS = ("paper", "authors")
 #: Observation features and their widths; "neighbours" has 3 values per neighbour.
 FEATURES = ("concentration", "concentration_change", "wind", "heading", "position", "neighbours")
@@ -44,14 +57,15 @@ class SearchConfig:
 
     Reward (Eq. 14): ``success_reward`` at a source, ``boundary_penalty`` on leaving the area, else
     ``step_penalty`` + C / ``reward_c0`` * cos(theta_u - theta_a) ("paper"), or with the step length as
-    an extra factor, the authors' code ("authors"). Sensor: additive Gaussian noise of std
+    an extra factor, the authors' code ("authors"). Sensor: the plume's concentration without the puffs
+    beyond ``plume.conc_cutoff`` radii (default ``SENSOR_CUTOFF``, see ``task_plume``), additive Gaussian noise of std
     ``sensor_noise`` (reading units), then readings below ``detection_threshold`` read 0.
 
     ``frozen_agents``: finished robots stay in ``agents`` as frozen, zero-reward agents until the episode
     ends (for libraries that need every agent every step); otherwise they leave, as PettingZoo asks.
     """
 
-    plume: PlumeConfig = field(default_factory=PlumeConfig)
+    plume: PlumeConfig = field(default_factory=task_plume)
     n_robots: int = 1
     start_x: tuple[float, float] = (23.0, 27.0)
     start_y: tuple[float, float] = (-2.0, 2.0)
@@ -83,7 +97,7 @@ class SearchConfig:
 
     def __post_init__(self) -> None:
         if isinstance(self.plume, dict):
-            object.__setattr__(self, "plume", PlumeConfig(**self.plume))
+            object.__setattr__(self, "plume", task_plume(**self.plume))
         if not isinstance(self.plume, PlumeConfig):
             raise ValueError(f"plume must be a PlumeConfig or a dict of its fields, got {type(self.plume).__name__}")
         for name in ("start_x", "start_y", "mu_bounds", "alpha_bounds", "beta_bounds", "observations"):
@@ -155,7 +169,7 @@ def _multi(n_robots: int, sources: tuple[tuple[float, float], ...], **plume: Any
         "n_robots": n_robots,
         "observations": ("concentration", "concentration_change", "wind", "heading", "neighbours"),
         "n_neighbours": min(3, n_robots - 1),
-        "plume": replace(PlumeConfig(), sources=sources, **plume),
+        "plume": task_plume(sources=sources, **plume),
     }
 
 

@@ -201,13 +201,17 @@ def test_observation_features_have_known_values():
 
 
 def test_sensor_noise_and_threshold():
-    quiet = parallel_env("paper")
-    noisy = parallel_env("paper", sensor_noise=0.5, detection_threshold=0.2)
-    quiet.reset(seed=2)
-    noisy.reset(seed=2)
-    c0, c1 = quiet.core.reading[0, 0], noisy.core.reading[0, 0]
-    assert c1 == 0.0 or c1 >= 0.2
-    assert c0 != c1
+    """Readings are max(C + noise, 0), zeroed below the threshold: where C = 0 a reading of noise
+    std 0.5 passes a threshold of 0.2 with probability P(n >= 0.4) = 0.345."""
+    quiet = SearchCore(make_config("paper"), batch_size=100)
+    noisy = SearchCore(make_config("paper", sensor_noise=0.5, detection_threshold=0.2), batch_size=100)
+    quiet.reset(seed=0)
+    noisy.reset(seed=0)
+    c0, c1 = quiet.reading[:, 0], noisy.reading[:, 0]
+    assert np.all((c1 == 0.0) | (c1 >= 0.2))
+    dark = c0 == 0.0
+    assert dark.sum() >= 50
+    assert abs((c1[dark] > 0).mean() - stats.norm.sf(0.4)) < 0.15
 
 
 def test_rgb_frames_and_videos(tmp_path):

@@ -156,3 +156,37 @@ def test_evaluate_command_writes_results_and_figures(tmp_path, capsys):
     for name in ("fig5_comparison.png", "fig6_trajectory.png"):
         assert Image.open(tmp_path / name).size[0] > 400
     assert Image.open(tmp_path / "fig6_trajectory.gif").n_frames >= 2
+
+
+def test_teacher_memberships_and_rules():
+    """Shoulders cross at their thresholds; deep inside one set the teacher returns that rule's consequent."""
+    from baselines.fuzzy_levy_taxis import CHANGE_BOUNDARIES, READING_BOUNDARIES, RULES, partition
+
+    ((t, _),) = READING_BOUNDARIES
+    np.testing.assert_allclose(partition(np.array([t]), READING_BOUNDARIES)[:, 0], [0.5, 0.5])
+    x = np.linspace(-1.0, 1.0, 101)
+    m = partition(x, CHANGE_BOUNDARIES)
+    assert np.all(m >= 0.0) and np.allclose(m.sum(axis=0), 1.0, atol=1e-3)
+    teacher = FuzzyLevyTaxis()
+    for (c_set, d_set), consequent in RULES.items():
+        reading = {"none": 0.0, "present": 5.0}[c_set]
+        change = {"falling": -0.5, "steady": 0.0, "rising": 0.5}[d_set]
+        got = np.array(teacher.parameters(np.array(reading), np.array(change)))
+        np.testing.assert_allclose(got, consequent, atol=1e-3)
+
+
+def test_upwind_heads_into_the_wind():
+    from baselines import Upwind
+    from odor_marl.controllers import Sensed
+
+    wind = np.array([[[1.0, 1.0]], [[-2.0, 0.0]]])
+    sensed = Sensed(np.zeros((2, 1)), np.zeros((2, 1)), wind, np.zeros((2, 1)))
+    # mu at its minimum, alpha = beta = 1
+    np.testing.assert_allclose(Upwind().act(None, sensed), np.tile([-1.0, 1.0, 1.0], (2, 1, 1)))
+    core = parallel_env("paper").core
+    core.reset(seed=0)
+    before = core.pos.copy()
+    up = Sensed.from_core(core).upwind
+    core.step(Upwind().act(core.obs, Sensed.from_core(core)))
+    move = core.pos - before
+    np.testing.assert_allclose(np.arctan2(move[..., 1], move[..., 0]), up, atol=1e-9)

@@ -138,12 +138,9 @@ class PuffSet:
         live = np.arange(w) < self.n_live[:, None]
         amp = np.where(live, cfg.puff_mol_amount / (_TWO_PI_POW_1_5 * r_sq[:, 0] ** 1.5), 0.0)
         expo = d_sq / (-2.0 * r_sq)
-        if cfg.conc_cutoff is None:
-            contrib = amp[:, None, :] * np.exp(expo)
-        else:
-            contrib = np.zeros(expo.shape)
-            near = expo > -0.5 * cfg.conc_cutoff**2
-            contrib[near] = np.broadcast_to(amp[:, None, :], expo.shape)[near] * np.exp(expo[near])
+        if cfg.conc_cutoff is not None:  # far puffs add exactly 0 (exp(-inf)); one full-array exp keeps
+            expo = np.where(expo > -0.5 * cfg.conc_cutoff**2, expo, -np.inf)  # batches bit-identical
+        contrib = amp[:, None, :] * np.exp(expo)
         # Sequential sums (cumsum), not pairwise ones: trailing dead slots then add exact zeros, so a
         # world's result does not depend on the width other worlds of its batch need.
         if not per_source:
