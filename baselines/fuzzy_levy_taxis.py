@@ -72,6 +72,12 @@ class FuzzyLevyTaxis:
         # (reading sets, change sets, 3): the (alpha, beta, mu) of each rule
         self.table = np.array([[rules[(c, d)] for d in CHANGE_SETS] for c in self.reading_sets], dtype=float)
 
+    def to_dict(self) -> dict:
+        """The whole rule base as plain data (for run records and caches)."""
+        return {"reading_sets": list(self.reading_sets), "reading_boundaries": self.reading_boundaries,
+                "change_sets": list(CHANGE_SETS), "change_boundaries": self.change_boundaries,
+                "rules": self.table.tolist()}  # fmt: skip
+
     def reset(self, batch_size: int, n_robots: int) -> None:
         """Stateless."""
 

@@ -212,7 +212,8 @@ def main(argv: list[str] | None = None) -> int:
     e.set_defaults(func=_episode)
     v = sub.add_parser("evaluate", help="Monte Carlo test of controllers with common random numbers")
     v.add_argument("--config", default="paper_test", help="preset name or YAML/JSON file (default: %(default)s)")
-    v.add_argument("--policies", nargs="+", default=["teacher", "levy_walk", "random_walk", "chemotaxis", "surge_cast", "upwind"])
+    baselines = ["teacher", "upwind", "surge_cast", "chemotaxis", "levy_walk", "random_walk"]
+    v.add_argument("--policies", nargs="+", default=baselines)
     v.add_argument("--trials", type=int, default=200)
     v.add_argument("--seed", type=int, default=0)
     v.add_argument("--out", default="results/evaluate")

@@ -67,8 +67,11 @@ def run_seed(out: Path, seed: int, cfg: ReproduceConfig, log=print) -> dict:
     from odor_marl.plume import FilamentPlume
     from odor_marl.plume.render import save_snapshot
 
-    base = json.loads(json.dumps({"seed": seed, **asdict(cfg)}))
     train_search, test_search = cfg.search_configs()
+    # A stage is redone when any of these change, code defaults included (the resolved configs, the teacher).
+    resolved = {"train_config": train_search.to_dict(), "test_config": test_search.to_dict(),
+                "teacher": FuzzyLevyTaxis().to_dict()}  # fmt: skip
+    base = json.loads(json.dumps({"seed": seed, **asdict(cfg), **resolved}))
 
     data_dir = out / "teacher_data"
     settings = {**base, "stage": "teacher_data"}
