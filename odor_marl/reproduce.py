@@ -11,6 +11,7 @@ Stages write into ``<out>/seed_<s>/``; a stage whose outputs exist for the same 
 from __future__ import annotations
 
 import json
+import shutil
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -97,8 +98,13 @@ def run_seed(out: Path, seed: int, cfg: ReproduceConfig, log=print) -> dict:
         folder = out / arm
         settings = {**base, "stage": arm}
         if not _stage(folder, settings, ["rewards.csv"]):
-            resume = (folder / "checkpoint.pt").exists()
-            run_training(folder, train_search, ddpg, actor_path, resume=resume)
+            # Resume only a run started with these settings; a stale one (other settings) starts afresh.
+            started = folder / "started.json"
+            resume = started.exists() and json.loads(started.read_text()) == settings
+            if not resume and folder.exists():
+                shutil.rmtree(folder)
+            write_json(started, settings)
+            run_training(folder, train_search, ddpg, actor_path, resume=resume and (folder / "checkpoint.pt").exists())
             _finish(folder, settings)
         log(f"seed {seed}: {arm} trained")
 
