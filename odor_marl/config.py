@@ -20,8 +20,8 @@ ACTION_MODELS = ("levy", "direct")
 #: The robots' sensor drops each puff beyond 3 puff radii, as pompy's ConcentrationArrayGenerator
 #: (``kernel_rad_mult=3``) does, from whose arrays the authors' robots read. The exact Gaussian sum
 #: (``conc_cutoff=None``, pompy's point sampler) also carries tails down to 1e-300 that no sensor
-#: detects; a controller keyed to the sign of dC then tracks the plume from metres away (measured in
-#: README, section "Calibrating the teacher"), so the task's default is the authors' truncation.
+#: detects; a controller keyed to the sign of dC learns to follow them (``scripts/sensor_tails.py``;
+#: README, "Calibrating the teacher"), so the task's default is the authors' truncation.
 SENSOR_CUTOFF = 3.0
 
 
