@@ -84,7 +84,7 @@ class FuzzyLevyTaxis:
     def parameters(self, reading: np.ndarray, change: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(alpha, beta, mu) for readings C_t and changes dC_t of any common shape."""
         firing = partition(reading, self.reading_boundaries)[:, None] * partition(change, self.change_boundaries)
-        # Sums over the 9 rules one by one: tensordot or a 2-axis sum would round differently for
+        # Sums over the rules one by one: tensordot or a 2-axis sum would round differently for
         # different batch shapes, and a batch must equal its worlds run alone.
         rules = [(i, j) for i in range(self.table.shape[0]) for j in range(3)]
         shape = (3,) + (1,) * (firing.ndim - 2)

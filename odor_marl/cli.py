@@ -142,6 +142,11 @@ def _rules(args: argparse.Namespace) -> int:
     return 0
 
 
+def _add_set(parser: argparse.ArgumentParser, text: str) -> None:
+    """The ``--set KEY=VALUE ...`` option (read by ``_parse_set``)."""
+    parser.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE", help=text)
+
+
 def _parse_set(pairs: list[str]) -> dict:
     """``key=value`` strings to a dict; values are read as YAML (numbers, lists, true/false)."""
     import yaml
@@ -212,8 +217,8 @@ def main(argv: list[str] | None = None) -> int:
     e.set_defaults(func=_episode)
     v = sub.add_parser("evaluate", help="Monte Carlo test of controllers with common random numbers")
     v.add_argument("--config", default="paper_test", help="preset name or YAML/JSON file (default: %(default)s)")
-    baselines = ["teacher", "upwind", "surge_cast", "chemotaxis", "levy_walk", "random_walk"]
-    v.add_argument("--policies", nargs="+", default=baselines)
+    controllers = ["teacher", "upwind", "surge_cast", "chemotaxis", "levy_walk", "random_walk"]
+    v.add_argument("--policies", nargs="+", default=controllers)
     v.add_argument("--trials", type=int, default=200)
     v.add_argument("--seed", type=int, default=0)
     v.add_argument("--out", default="results/evaluate")
@@ -242,13 +247,7 @@ def main(argv: list[str] | None = None) -> int:
     t.add_argument("--out", default="results/train")
     t.add_argument("--resume", action="store_true")
     t.add_argument("--tensorboard", action="store_true")
-    t.add_argument(
-        "--set",
-        nargs="*",
-        default=[],
-        metavar="KEY=VALUE",
-        help="override DDPGConfig, SearchConfig or PlumeConfig fields, e.g. --set critic=mlp max_steps=80",
-    )
+    _add_set(t, "override DDPGConfig, SearchConfig or PlumeConfig fields, e.g. --set critic=mlp max_steps=80")
     t.set_defaults(func=_train)
     q = sub.add_parser("reproduce", help="the paper's whole protocol: data, BC, DDPG, RL-only, 21-model test, report")
     q.add_argument("--out", default="results/reproduce")
@@ -257,13 +256,7 @@ def main(argv: list[str] | None = None) -> int:
     q.add_argument("--snapshot-every", type=int, default=20)
     q.add_argument("--trials", type=int, default=200, help="Monte Carlo trials per model")
     q.add_argument("--teacher-trials", type=int, default=50)
-    q.add_argument(
-        "--set",
-        nargs="*",
-        default=[],
-        metavar="KEY=VALUE",
-        help="ablation: SearchConfig/PlumeConfig fields for both envs, e.g. --set vertical_dispersion=false",
-    )
+    _add_set(q, "ablation: SearchConfig/PlumeConfig fields for both envs, e.g. --set vertical_dispersion=false")
     q.set_defaults(func=_reproduce)
     r = sub.add_parser("rules", help="print an actor's rule base in physical units and plot its memberships")
     r.add_argument("actor", help="a saved MCOTSK (.pt)")

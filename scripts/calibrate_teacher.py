@@ -80,9 +80,25 @@ class Scorer:
         self.parts = [(s, record_plume(config, min(BATCH, first_seed + trials - s), s))
                       for s in range(first_seed, first_seed + trials, BATCH)]  # fmt: skip
 
-    def __call__(self, teacher: FuzzyLevyTaxis) -> float:
-        wins = [run_trials(teacher, self.config, p.batch_size, s, plume=p).success.sum() for s, p in self.parts]
+    def __call__(self, controller, config=None) -> float:
+        """``config``: another config with the same plume (e.g. another sensor threshold); default the recorded one."""
+        config = self.config if config is None else config
+        wins = [run_trials(controller, config, p.batch_size, s, plume=p).success.sum() for s, p in self.parts]
         return float(np.sum(wins) / sum(p.batch_size for _, p in self.parts))
+
+
+def generation(mean: np.ndarray, std: np.ndarray, score, population: int, elite: int, unit_from: int,
+               seed: int, iteration: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
+    """One cross-entropy generation: draw ``population`` vectors from N(mean, std^2) (coordinates from
+    ``unit_from`` on clipped to [0, 1]), score them, refit mean and std (+ 0.01) to the best ``elite``.
+    Its random numbers depend only on (seed, iteration), so a resumed search draws the same vectors.
+    Returns the new mean, the new std and the scores."""
+    rng = np.random.default_rng([seed, iteration])
+    pop = mean + std * rng.standard_normal((population, mean.size))
+    pop[:, unit_from:] = np.clip(pop[:, unit_from:], 0.0, 1.0)
+    scores = np.array([score(v) for v in pop])
+    best = pop[np.argsort(scores)[-elite:]]
+    return best.mean(axis=0), best.std(axis=0) + 0.01, scores
 
 
 def main() -> None:
@@ -119,13 +135,10 @@ def main() -> None:
     bar = tqdm(range(state["iteration"], args.iterations), desc="cross-entropy search", initial=state["iteration"],
                total=args.iterations)  # fmt: skip
     for it in bar:
-        rng = np.random.default_rng([args.seed, it])  # per iteration: a resumed search draws the same populations
-        mean, std = np.array(state["mean"]), np.array(state["std"])
-        pop = mean + std * rng.standard_normal((args.population, mean.size))
-        pop[:, 5:] = np.clip(pop[:, 5:], 0.0, 1.0)
-        scores = np.array([score(decode(v, args.reading_sets)) for v in pop])
-        elite = pop[np.argsort(scores)[-args.elite :]]
-        state.update(iteration=it + 1, mean=elite.mean(axis=0).tolist(), std=(elite.std(axis=0) + 0.01).tolist())
+        mean, std, scores = generation(np.array(state["mean"]), np.array(state["std"]),
+                                       lambda v: score(decode(v, args.reading_sets)), args.population, args.elite,
+                                       5, args.seed, it)  # fmt: skip
+        state.update(iteration=it + 1, mean=mean.tolist(), std=std.tolist())
         state["history"].append({"iteration": it, "best": float(scores.max()), "mean": float(scores.mean())})
         write_json(state_path, state)
         bar.set_postfix(best=f"{scores.max():.3f}", mean=f"{scores.mean():.3f}")

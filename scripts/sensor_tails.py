@@ -15,11 +15,11 @@ from __future__ import annotations
 import argparse
 
 import numpy as np
+from calibrate_teacher import Scorer, generation  # scripts/ is on the path when this runs as a script
 from tqdm.auto import tqdm
 
 from odor_marl import make_config
 from odor_marl.controllers import Sensed, levy_action
-from odor_marl.evaluation import record_plume, run_trials
 from odor_marl.io import write_json
 
 
@@ -43,20 +43,11 @@ class CrispTable:
         return levy_action(1.02 + 1.98 * mu, alpha, beta)
 
 
-def score(controller, config, plumes) -> float:
-    return float(np.mean([run_trials(controller, config, p.batch_size, s, plume=p).success.mean() for s, p in plumes]))
-
-
 def search(config, iterations: int, population: int, seed: int) -> np.ndarray:
-    plumes = [(s, record_plume(config, 200, s)) for s in (5000, 5200)]
+    score = Scorer(config, 400, 5000)
     mean, std = np.r_[-1.3, np.full(12, 0.5)], np.r_[0.7, np.full(12, 0.35)]
     for it in tqdm(range(iterations), desc=f"search, conc_cutoff={config.plume.conc_cutoff}"):
-        rng = np.random.default_rng([seed, it])
-        pop = mean + std * rng.standard_normal((population, mean.size))
-        pop[:, 1:] = np.clip(pop[:, 1:], 0.0, 1.0)
-        scores = np.array([score(CrispTable(v), config, plumes) for v in pop])
-        elite = pop[np.argsort(scores)[-population // 5 :]]
-        mean, std = elite.mean(axis=0), elite.std(axis=0) + 0.01
+        mean, std, _ = generation(mean, std, lambda v: score(CrispTable(v)), population, population // 5, 1, seed, it)
     return mean
 
 
@@ -72,10 +63,10 @@ def main() -> None:
         config = make_config("paper_test", conc_cutoff=cutoff)
         best = search(config, args.iterations, args.population, args.seed)
         row = {"conc_cutoff": cutoff, "table": best.tolist()}
-        held_out = [(6000, record_plume(config, 200, 6000))]  # the plume does not depend on the threshold
+        held_out = Scorer(config, 200, 6000)  # the plume does not depend on the threshold
         for threshold in (0.0, 1e-12):
             test = make_config(config, detection_threshold=threshold)
-            row[f"held_out_threshold_{threshold:g}"] = score(CrispTable(best), test, held_out)
+            row[f"held_out_threshold_{threshold:g}"] = held_out(CrispTable(best), test)
         rows.append(row)
         print(f"conc_cutoff={cutoff}: held-out success {row['held_out_threshold_0']:.1%}, "
               f"with a 1e-12 detection threshold {row['held_out_threshold_1e-12']:.1%}")  # fmt: skip
