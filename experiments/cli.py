@@ -9,6 +9,7 @@ import os
 import sys
 import zipfile
 
+import numba
 import yaml
 
 from experiments import commands
@@ -139,7 +140,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="odor-marl", description=__doc__.split("\n")[0])
     parser.add_argument("--debug", action="store_true", help="show the traceback of an error")
     parser.add_argument("--threads", type=int, default=1,
-                        help="torch threads for the small models (default 1; see README)")  # fmt: skip
+                        help="threads for torch's models and the plume's worlds (default 1; see README)")  # fmt: skip
     sub = parser.add_subparsers(dest="command", required=True)
     for add in (_plume_parser, _controller_parsers, _learning_parsers, _study_parsers):
         add(sub)
@@ -158,6 +159,7 @@ def main(argv: list[str] | None = None) -> int:
         import torch
 
         torch.set_num_threads(max(1, args.threads))
+        numba.set_num_threads(min(max(1, args.threads), numba.config.NUMBA_NUM_THREADS))  # the plume's worlds
         return args.func(args)
     except KeyboardInterrupt:
         print("\ninterrupted", file=sys.stderr)

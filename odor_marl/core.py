@@ -147,7 +147,7 @@ class SearchCore:
                              f"got {actions.shape}")  # fmt: skip
         if not np.isfinite(actions[act]).all():
             raise ValueError("actions of running robots must be finite (NaN or inf given)")
-        actions = np.clip(np.where(act[..., None], actions, 0.0), -1.0, 1.0)
+        actions = np.minimum(np.maximum(np.where(act[..., None], actions, 0.0), -1.0), 1.0)  # np.clip, faster
         upwind = upwind_direction(self.wind)
         counters = self._robot_counters()[..., None]  # (B, N, 1)
         rnd = uniform(self._keys[:, _LEVY, None, None], counters * np.uint64(2) + np.arange(2, dtype=np.uint64))
@@ -204,7 +204,8 @@ class SearchCore:
         """(B, N) robots that reached a source not yet found (every robot there now finds it) and robots
         that left the area; records who found which source at which step."""
         cfg = self.config
-        dist = np.linalg.norm(self.pos[:, :, None, :] - self.sources[None, None], axis=-1)  # (B, N, K)
+        offset = self.pos[:, :, None, :] - self.sources[None, None]
+        dist = np.sqrt((offset * offset).sum(axis=-1))  # (B, N, K), as np.linalg.norm computes it
         near = (dist <= cfg.success_radius) & (self.found_by[:, None, :] < 0) & act[..., None]
         reached = near.any(axis=-1)
         first_robot = np.argmax(near, axis=1)  # (B, K)

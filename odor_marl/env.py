@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Any
 
@@ -158,7 +159,7 @@ class OdorSearchEnv(ParallelEnv, EzPickle):
 
     def _info(self, i: int, final: bool) -> dict[str, Any]:
         c = self.core
-        straight, overhead = c.distance_overhead() if final else (np.full((1, i + 1), np.nan),) * 2
+        straight, overhead = c.distance_overhead() if final else (None, None)
         return {
             "position": c.pos[0, i].astype(np.float32),
             "heading": float(c.heading[0, i]),
@@ -167,8 +168,8 @@ class OdorSearchEnv(ParallelEnv, EzPickle):
             "status": int(c.status[0, i]),
             "found_source": int(c.found_source[0, i]),
             "reading": float(c.reading[0, i]),
-            "straight_line_distance": float(straight[0, i]),
-            "distance_overhead": float(overhead[0, i]),
+            "straight_line_distance": float(straight[0, i]) if final else math.nan,
+            "distance_overhead": float(overhead[0, i]) if final else math.nan,
         }
 
     def state(self) -> np.ndarray:

@@ -1,11 +1,12 @@
-"""The compiled plume kernels (wind steps, uniform hash, compaction) against numpy, side by side (bit-identical).
+"""The compiled plume kernels (the puff step, wind lookup, concentration) against numpy, side by side (bit-identical).
 
 Times ``FilamentPlume.advance(1.0)`` at B = 1, 64, 200 worlds and a whole 60-step ``paper`` episode of the
 PettingZoo env (``parallel_env("paper", action_model="direct")``, a robot that stands still so the episode
 runs all 60 steps; reset and its 45 s plume warm-up included). The two paths alternate timing by timing
 (``odor_marl.plume.compiled.USE_NUMBA``), so machine load hits both alike; medians of ``--repeats``. Also where
-the time of ``advance`` goes on each path (cProfile, cumulative shares of the main parts; the puff
-transport includes the lookup, the compaction and its normals).
+the time of ``advance`` goes on each path (cProfile, cumulative shares of the main parts; the numpy puff
+transport includes the lookup, the compaction and its normals; the compiled path is one call of
+``kernel.run_steps`` per ``advance``).
 
     OMP_NUM_THREADS=1 python scripts/bench_wind_kernel.py      # ~2 minutes on a loaded 2-core machine
 
@@ -38,13 +39,10 @@ _PARTS = {
     "puff release": [("puffs.py", "release")],
     "puff transport (all)": [("puffs.py", "transport")],
     "bicubic wind lookup": [("wind.py", "velocity_at")],
-    "puff compaction": [
-        ("_shape_base_impl.py", "take_along_axis"),
-        ("fromnumeric.py", "argsort"),
-        ("puffs.py", "_compact_compiled"),
-    ],
+    "puff compaction": [("_shape_base_impl.py", "take_along_axis"), ("fromnumeric.py", "argsort")],
     "normal random numbers": [("rng.py", "normal")],
     "uniform hash (release, normals)": [("rng.py", "uniform")],
+    "compiled puff step": [("kernel.py", "run_steps")],
 }
 
 

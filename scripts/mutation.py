@@ -109,8 +109,18 @@ TARGETS: dict[str, Target] = {
         Target(
             "odor_marl/evaluation.py",
             ("tests/test_evaluation.py", "tests/test_known_statistics.py", "tests/test_studies.py"),
+            deselect=(
+                "tests/test_studies.py::test_ablations_small",
+                "tests/test_studies.py::test_sensitivity_map_small",
+                "tests/test_studies.py::test_ceiling_small",
+                "tests/test_evaluation.py::test_evaluate_command_writes_results_and_figures",
+            ),
         ),  # fmt: skip
-        Target("mcofis/algorithms/ddpg.py", ("tests/test_ddpg.py", "tests/test_known_learning.py")),
+        Target(
+            "mcofis/algorithms/ddpg.py",
+            ("tests/test_ddpg.py", "tests/test_known_learning.py"),
+            deselect=("tests/test_ddpg.py::test_ddpg_with_an_mcotsk_actor_learns_a_task_with_a_known_optimum",),
+        ),
         Target(
             "odor_marl/plume/puffs.py",
             ("tests/test_plume_analytic.py", "tests/test_plume_batch.py", "tests/test_known_world.py",
@@ -153,6 +163,72 @@ EQUIVALENT: dict[str, list[Equivalent]] = {
             "levy_turn",
             "spread = 2.0 * np.arctan((1.0 - alpha) / (1.0 + alpha) * np.tan(np.pi * (rnd - 1.5)))",
             _TAN_PERIOD,
+        ),
+    ],
+    "mcofis/model.py": [
+        *(
+            Equivalent("MCOTSK.__init__", line, "output_bounds are floats (MCOTSKConfig checks them), and torch.tensor "
+                       "of Python floats is float32 by default")
+            for line in ("bounds = torch.tensor(config.output_bounds, dtype=None)",
+                         "bounds = torch.tensor(config.output_bounds, )")
+        ),  # fmt: skip
+        Equivalent(
+            "MCOTSK.firing",
+            "keep = torch.rand_like(log_fire) > self.config.drop_rule",
+            "differs only when a float32 uniform equals drop_rule exactly, a chance of at most 2^-24 per draw",
+        ),
+        Equivalent(
+            "MCOTSK.firing",
+            'log_fire = log_fire.masked_fill(~keep, float("-INF"))',
+            'float("-INF") is float("-inf")',
+        ),
+        Equivalent(
+            "MCOTSK.forward",
+            'y = torch.einsum("...M,NPM->...NP", z1, self.consequent)',
+            "renaming every einsum label consistently (m, n, p to M, N, P) changes nothing",
+        ),
+        *(
+            Equivalent(function, line, "copy_ into a float32 buffer casts float64 to float32 with the same "
+                       "rounding as as_tensor(..., dtype=torch.float32) does")
+            for function, line in (
+                ("MCOTSK.fit_scaling", "self.input_mean.copy_(torch.as_tensor(inputs.mean(0), dtype=None))"),
+                ("MCOTSK.fit_scaling", "self.input_mean.copy_(torch.as_tensor(inputs.mean(0), ))"),
+                ("MCOTSK.fit_scaling",
+                 "self.input_std.copy_(torch.as_tensor(np.maximum(inputs.std(0), 1e-8), dtype=None))"),
+                ("MCOTSK.fit_scaling", "self.input_std.copy_(torch.as_tensor(np.maximum(inputs.std(0), 1e-8), ))"),
+                ("MCOTSK.init_grid", "self.input_mean.copy_(torch.as_tensor(b.mean(1), dtype=None))"),
+                ("MCOTSK.init_grid", "self.input_mean.copy_(torch.as_tensor(b.mean(1), ))"),
+                ("MCOTSK.init_grid", "self.input_std.copy_(torch.as_tensor((b[:, 1] - b[:, 0]) / 2, dtype=None))"),
+                ("MCOTSK.init_grid", "self.input_std.copy_(torch.as_tensor((b[:, 1] - b[:, 0]) / 2, ))"),
+                ("MCOTSK.init_grid", "self.centres.copy_(torch.as_tensor(np.repeat(grid[:, None], "
+                 "self.config.n_inputs, 1), dtype=None))"),
+                ("MCOTSK.init_grid", "self.centres.copy_(torch.as_tensor(np.repeat(grid[:, None], "
+                 "self.config.n_inputs, 1), ))"),
+                ("MCOTSK.init_kmeans", "self.centres.copy_(torch.as_tensor(centres, dtype=None))"),
+                ("MCOTSK.init_kmeans", "self.centres.copy_(torch.as_tensor(centres, ))"),
+            )
+        ),  # fmt: skip
+        *(
+            Equivalent("MCOTSK.init_grid", line, "float bounds give float64 either way; integer bounds give int64, "
+                       "whose mean and half-range are the same float64 values")
+            for line in ("b = np.asarray(bounds, dtype=None)", "b = np.asarray(bounds, )")
+        ),  # fmt: skip
+    ],
+    "mcofis/algorithms/ddpg.py": [
+        Equivalent(
+            "Critic.forward",
+            "return self.net(torch.cat([s, a], dim=+1))[..., 0]",
+            "the critic's inputs are (batch, features): dim 1 is the last dim",
+        ),
+        Equivalent(
+            "DDPG.observe",
+            "step.terminated[rows].astype(None))  # fmt: skip",
+            "ReplayBuffer.add assigns into its float32 arrays, which casts the float64 flags to the same 0.0 / 1.0",
+        ),
+        Equivalent(
+            "DDPG.update",
+            "actor_loss = -self.q(self.critics[:2], s, self.actor(s))[0].mean()",
+            "[0] takes the first critic's estimate either way; the second is computed and discarded",
         ),
     ],
     "odor_marl/core.py": [

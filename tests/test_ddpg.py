@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import dataclasses
+import math
+
 import numpy as np
 import pytest
 import torch
@@ -213,3 +216,41 @@ def test_standardised_critic_input_reads_the_actors_scaling():
     s, a = torch.tensor([[10.0, -20.0]]), torch.zeros(1, 3)
     z = (s - agent.actor.input_mean) / agent.actor.input_std
     assert agent.q(agent.critics, s, a)[0].item() == pytest.approx(agent.critics[0](z, a).item(), rel=1e-6)
+
+
+# Every DDPGConfig field at the edges of its range: (field, accepted values, refused values). Floats are
+# probed one ulp beyond each closed end (math.nextafter), integers one beyond; refusals must name the field.
+_UP, _DOWN = math.inf, -math.inf
+DDPG_FIELD_EDGES = [
+    ("buffer_size", [1, 10**8], [0, 10**8 + 1, 2.0]),
+    ("batch_size", [1, 10**6], [0, 10**6 + 1]),
+    ("actor_lr", [math.nextafter(0.0, _UP), 1.0], [0.0, math.nextafter(1.0, _UP), math.nan]),
+    ("critic_lr", [math.nextafter(0.0, _UP), 1.0], [0.0, math.nextafter(1.0, _UP)]),
+    ("gamma", [0.0, 1.0], [math.nextafter(0.0, _DOWN), math.nextafter(1.0, _UP)]),
+    ("rho", [0.0, 1.0], [math.nextafter(0.0, _DOWN), math.nextafter(1.0, _UP)]),
+    ("noise_std", [0.0, 1e9], [math.nextafter(0.0, _DOWN), math.inf]),
+    ("noise_decay", [0.0, 1e9], [math.nextafter(0.0, _DOWN), math.inf]),
+    ("noise_min", [0.0, 1e9], [math.nextafter(0.0, _DOWN), math.inf]),
+    ("learning_starts", [0, 10**9], [-1, 10**9 + 1]),
+    ("critic", ["authors", "mlp"], ["MLP", ""]),
+    ("hidden", [1, 10**5], [0, 10**5 + 1]),
+    ("critic_input", ["raw", "standardised"], ["standardized"]),
+    ("actor_delay", [0, 10**9], [-1, 10**9 + 1]),
+    ("policy_delay", [1, 1000], [0, 1001]),
+    ("twin_critics", [False, True], [1, "true"]),
+    ("target_noise", [0.0, 10.0], [math.nextafter(0.0, _DOWN), math.nextafter(10.0, _UP)]),
+    ("target_noise_clip", [0.0, 10.0], [math.nextafter(0.0, _DOWN), math.nextafter(10.0, _UP)]),
+]
+
+
+def test_the_edge_table_covers_every_ddpg_field():
+    assert [f for f, _, _ in DDPG_FIELD_EDGES] == [f.name for f in dataclasses.fields(DDPGConfig)]
+
+
+@pytest.mark.parametrize(("name", "accepted", "refused"), DDPG_FIELD_EDGES, ids=[e[0] for e in DDPG_FIELD_EDGES])
+def test_ddpg_config_accepts_its_range_and_refuses_beyond_it_naming_the_field(name, accepted, refused):
+    for value in accepted:
+        assert getattr(DDPGConfig(**{name: value}), name) == value
+    for value in refused:
+        with pytest.raises(ValueError, match=rf"^{name} (=|must)"):
+            DDPGConfig(**{name: value})

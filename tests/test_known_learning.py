@@ -138,7 +138,7 @@ def test_every_update_moves_both_targets_by_one_minus_rho():
 
 
 @torch.no_grad()
-def _hand_twin_loss(agent: DDPG, gamma: float, min_of_two: bool = True) -> float:
+def _hand_twin_loss(agent: DDPG, gamma: float, min_of_two: bool = True, clamp: bool = True) -> float:
     """TD3's critic loss by hand: both critics against r + gamma (1 - term) min_i q'_i(s', a~), a~ the target
     actor's action plus clipped Gaussian noise drawn right after the batch, clamped to [-1, 1]."""
     c = agent.config
@@ -148,7 +148,8 @@ def _hand_twin_loss(agent: DDPG, gamma: float, min_of_two: bool = True) -> float
     s, a, r, s2, term = (torch.from_numpy(x[idx]) for x in (b.s, b.a, b.r, b.s2, b.term))
     a2 = agent.actor_targ(s2)
     noise = np.clip(c.target_noise * rng.standard_normal(a2.shape), -c.target_noise_clip, c.target_noise_clip)
-    a2 = (a2 + torch.from_numpy(noise.astype(np.float32))).clamp(-1.0, 1.0)
+    a2 = a2 + torch.from_numpy(noise.astype(np.float32))
+    a2 = a2.clamp(-1.0, 1.0) if clamp else a2
     q_next = agent.critics_targ[0](s2, a2)
     if min_of_two:
         q_next = torch.minimum(q_next, agent.critics_targ[1](s2, a2))
@@ -368,3 +369,98 @@ def test_mcotsk_options_change_the_answer():
         assert np.abs(other - base).max() > 1e-2
     assert np.abs(_hand(layer_norm=True, relu=True) - _hand(layer_norm=True)).max() > 1e-2
     assert np.abs(_hand(firing="htsk", consequent="mimo") - _hand(consequent="mimo")).max() > 1e-2
+
+
+# ------------------------------------------------------------------- DDPG: the networks, noise and actor step
+
+
+def test_both_critic_forms_by_hand():
+    """``authors``: out(relu(W_s s + b_s + W_a a + b_a)); ``mlp``: Linear-ReLU-Linear-ReLU-Linear on [s, a], one
+    output; both against numpy with the critics' own weights. Defaults: the authors' form, 30 hidden units."""
+    default = Critic(2, 3)
+    assert default.kind == "authors" and default.state.weight.shape == (30, 2) and default.out.weight.shape == (1, 30)
+    rng = np.random.default_rng(0)
+    s, a = rng.normal(size=(5, 2)).astype(np.float32), rng.normal(size=(5, 3)).astype(np.float32)
+    relu = lambda x: np.maximum(x, 0.0)  # noqa: E731
+    w = {k: v.detach().numpy() for k, v in default.named_parameters()}
+    hidden = relu(s @ w["state.weight"].T + w["state.bias"] + a @ w["action.weight"].T + w["action.bias"])
+    want = (hidden @ w["out.weight"].T + w["out.bias"])[:, 0]
+    np.testing.assert_allclose(default(torch.from_numpy(s), torch.from_numpy(a)).detach().numpy(), want, rtol=1e-5)
+    mlp = Critic(2, 3, "mlp", hidden=7)
+    assert [type(m).__name__ for m in mlp.net] == ["Linear", "ReLU", "Linear", "ReLU", "Linear"]
+    w = [(m.weight.detach().numpy(), m.bias.detach().numpy()) for m in mlp.net if isinstance(m, torch.nn.Linear)]
+    assert [x.shape for x, _ in w] == [(7, 5), (7, 7), (1, 7)]
+    h = relu(np.concatenate([s, a], axis=1) @ w[0][0].T + w[0][1])
+    want = (relu(h @ w[1][0].T + w[1][1]) @ w[2][0].T + w[2][1])[:, 0]
+    np.testing.assert_allclose(mlp(torch.from_numpy(s), torch.from_numpy(a)).detach().numpy(), want, rtol=1e-5)
+
+
+def test_ddpg_builds_what_its_config_says():
+    """Critic size and optimiser learning rates from the config; seed 0 by default; float64 observations act
+    as their float32 values."""
+    torch.manual_seed(0)
+    actor = MCOTSK(MCOTSKConfig(drop_rule=0.0))
+    cfg = DDPGConfig(hidden=7, actor_lr=3e-3, critic_lr=4e-3, critic="mlp")
+    agent = DDPG(actor, cfg)
+    assert agent.critics[0].net[0].weight.shape == (7, 5)
+    assert {g["lr"] for g in agent.actor_opt.param_groups} == {3e-3}
+    assert {g["lr"] for g in agent.critic_opt.param_groups} == {4e-3}
+    seeded = DDPG(actor, cfg, seed=0)
+    assert all(torch.equal(p, q) for p, q in zip(agent.critics.parameters(), seeded.critics.parameters(), strict=True))
+    obs = np.array([[3.3, -1.7], [0.25, 12.0]])
+    np.testing.assert_array_equal(agent.act(obs), agent.act(obs.astype(np.float32)))
+
+
+def test_exploration_adds_gaussian_noise_of_the_current_std_and_clips_to_the_action_range():
+    """explore(a) = clip(a + sigma n, -1, 1), n the agent's next standard normals; sigma = 2 makes both clips bind."""
+    agent = _agent(noise_std=2.0, noise_decay=0.0)
+    actions = np.random.default_rng(0).uniform(-1, 1, (50, 3))
+    n = copy.deepcopy(agent.rng).standard_normal(actions.shape)
+    got = agent.explore(actions)
+    np.testing.assert_array_equal(got, np.clip(actions + 2.0 * n, -1.0, 1.0))
+    assert (got == 1.0).any() and (got == -1.0).any() and (np.abs(got) < 1.0).any()
+
+
+def test_target_smoothing_clamps_the_noisy_target_action_to_the_action_range():
+    """Large target noise (std 5, clip 10): the TD3 loss equals the hand loss, which clamps a~ to [-1, 1]; without
+    the clamp the answer differs."""
+    agent = _agent(gamma=0.9, twin_critics=True, target_noise=5.0, target_noise_clip=10.0)
+    _fill(agent)
+    _warm(agent, 4)
+    want = _hand_twin_loss(agent, 0.9)
+    assert abs(_hand_twin_loss(agent, 0.9, clamp=False) - want) > 1e-4 * want
+    assert agent.update()["critic_loss"] == pytest.approx(want, rel=1e-5)
+
+
+def test_without_target_noise_an_update_draws_only_its_batch():
+    """``target_noise = 0``: the update's random draws are the batch indices alone (the generator then stands
+    where drawing the indices leaves it), so later batches are the ones the seed implies."""
+    agent = _agent()
+    _fill(agent)
+    rng = copy.deepcopy(agent.rng)
+    rng.integers(0, agent.buffer.count, agent.config.batch_size)
+    agent.update()
+    assert agent.rng.bit_generator.state == rng.bit_generator.state
+
+
+def test_a_non_finite_critic_loss_stops_with_a_message():
+    agent = _agent()
+    _fill(agent)
+    agent.buffer.r[:] = np.nan
+    with pytest.raises(FloatingPointError, match="critic loss is not finite at learning step 0"):
+        agent.update()
+
+
+def test_the_actor_step_climbs_the_critic():
+    """Eq. 8 maximises q(s, mu(s)): after one update, the updated critic rates the new actor's actions on the
+    batch higher than the old actor's (gradient ascent; a sign error descends)."""
+    for seed in range(3):
+        agent = _agent()
+        _fill(agent, seed=seed)
+        _warm(agent, 3)
+        s = _next_batch(agent)[0]
+        before = copy.deepcopy(agent.actor)
+        agent.update()
+        with torch.no_grad():
+            critic = agent.critics[0]
+            assert critic(s, agent.actor(s)).mean() > critic(s, before(s)).mean()

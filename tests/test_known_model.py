@@ -203,3 +203,16 @@ def test_parameter_groups():
     assert [g["weight_decay"] for g in m.parameter_groups(0.01)] == [0.0, 0.01]
     assert groups[0]["params"][0] is m.centres and groups[0]["params"][1] is m.widths
     assert len(groups[1]["params"]) == len(list(m.parameters())) - 2
+
+
+def test_init_kmeans_default_seed_is_0_on_data_where_the_seed_matters():
+    """Structureless data (uniform, 7 rules): k-means++ ends in a seed-dependent optimum, so the default seed
+    (0) is visible: the centres are seed 0's and not seed 1's."""
+    raw = np.random.default_rng(2).uniform(-1.0, 1.0, (400, 2))
+    m = MCOTSK(MCOTSKConfig(n_rules=7))
+    m.init_kmeans(raw)
+    z = (raw - m.input_mean.numpy()) / m.input_std.numpy()
+    seed0, _ = kmeans2(z, 7, minit="++", seed=0)
+    seed1, _ = kmeans2(z, 7, minit="++", seed=1)
+    assert not np.allclose(np.sort(seed0, axis=0), np.sort(seed1, axis=0), atol=1e-3)
+    np.testing.assert_array_equal(m.centres.detach().numpy(), seed0.astype(np.float32))

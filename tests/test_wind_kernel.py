@@ -1,5 +1,5 @@
-"""The compiled plume kernels are bit-identical to their numpy references: wind grids, uniform random numbers,
-and whole plume episodes."""
+"""The compiled plume kernels are bit-identical to their numpy references: wind grids, the wind lookup, uniform
+and normal random numbers, and whole plume episodes (the compiled puff step)."""
 
 from __future__ import annotations
 
@@ -11,7 +11,6 @@ import numpy as np
 import pytest
 
 from odor_marl.plume import FilamentPlume, PlumeConfig, compiled, rng
-from odor_marl.plume.puffs import PuffSet
 from odor_marl.plume.wind import WindField
 
 _CONFIGS = {
@@ -54,26 +53,47 @@ def test_kernel_grids_equal_numpy(batch: int, config_name: str, integration: str
         assert np.array_equal(got, want)
 
 
-def _episode(use_numba: bool, monkeypatch: pytest.MonkeyPatch) -> list[np.ndarray]:
-    """Concentrations (per source) and winds at 60 points in each of 3 worlds, each second of a 60 s episode."""
+_EPISODES = {
+    "two sources": dict(sources=((5.0, 0.0), (5.0, 6.0)), release_rate=(10.0, 6.0)),
+    "capped, flat, sqrt_dt": dict(
+        sources=((5.0, 0.0), (5.0, 6.0)),
+        release_rate=(10.0, 6.0),
+        max_puffs=150,
+        vertical_dispersion=False,
+        noise_integration="sqrt_dt",
+    ),
+}
+
+
+def _episode(use_numba: bool, monkeypatch: pytest.MonkeyPatch, **overrides) -> list[np.ndarray]:
+    """Concentrations (per source), winds, the grid and the live puffs of each of 3 worlds (60 points per
+    world), each second of a 60 s episode."""
     monkeypatch.setattr(compiled, "USE_NUMBA", use_numba)
-    config = PlumeConfig(sources=((5.0, 0.0), (5.0, 6.0)), release_rate=(10.0, 6.0))
-    plume = FilamentPlume(config, batch_size=3)
+    plume = FilamentPlume(PlumeConfig(**overrides), batch_size=3)
     plume.reset(seed=[4, 11, 2])
     gx, gy = np.meshgrid(np.linspace(6.0, 39.0, 12), np.linspace(-8.0, 8.0, 5), indexing="ij")
     points = np.broadcast_to(np.stack([gx.ravel(), gy.ravel()], axis=-1), (3, 60, 2))
     out = []
     for _ in range(60):
         plume.advance(1.0)
-        out += [plume.concentration_at(points, per_source=True), plume.wind_at(points), plume.wind.grid.copy()]
+        out += [
+            plume.concentration_at(points, per_source=True),
+            plume.wind_at(points),
+            plume.wind.grid.copy(),
+            plume.n_live.copy(),
+            *(plume.puffs.data[:, b, :n].copy() for b, n in enumerate(plume.n_live)),
+        ]
     return out
 
 
-def test_plume_episode_equal_with_and_without_kernel(monkeypatch: pytest.MonkeyPatch):
-    """A whole FilamentPlume episode (warm-up, then 60 s) is identical on both paths."""
-    fast = _episode(True, monkeypatch)
-    reference = _episode(False, monkeypatch)
+@pytest.mark.parametrize("name", list(_EPISODES))
+def test_plume_episode_equal_with_and_without_kernel(name: str, monkeypatch: pytest.MonkeyPatch):
+    """A whole FilamentPlume episode (warm-up, then 60 s) is identical on both paths: the compiled step
+    (kernel.run_steps) and the numpy references step by step; in one case the puff cap binds."""
+    fast = _episode(True, monkeypatch, **_EPISODES[name])
+    reference = _episode(False, monkeypatch, **_EPISODES[name])
     assert fast[0].max() > 0  # the points see odour
+    assert (max(n.max() for n in fast[3::7]) == 150) == ("capped" in name)
     for got, want in zip(fast, reference, strict=True):
         assert np.array_equal(got, want)
 
@@ -106,21 +126,48 @@ def test_environment_switch_selects_numpy():
         assert out.stdout.strip() == want
 
 
-@pytest.mark.parametrize("width", [1, 7, 300])
-def test_compaction_equals_numpy(width: int, monkeypatch: pytest.MonkeyPatch):
-    """The compiled compaction reorders a puff block exactly as the numpy stable argsort does."""
-    out = {}
+def test_wind_lookup_equals_torch_bicubic_inside_the_ghost_ring(monkeypatch: pytest.MonkeyPatch):
+    """Both lookups equal torch's bicubic grid_sample (Keys, a = -0.75, align_corners, border) to rounding
+    within the ghost ring, and each other exactly; beyond the ring both give the edge value."""
+    torch = pytest.importorskip("torch")
+    config = PlumeConfig()
+    field = WindField(config)
+    field.reset(np.arange(3, dtype=np.uint64))
+    field.grid += np.random.default_rng(0).normal(size=field.grid.shape)
+    lo = (config.x_min - field.dx, config.y_min - field.dy)
+    hi = (config.x_max + field.dx, config.y_max + field.dy)
+    points = np.random.default_rng(1).uniform(lo, hi, size=(3, 4000, 2))
+    got = {}
     for use_numba in (True, False):
         monkeypatch.setattr(compiled, "USE_NUMBA", use_numba)
-        puffs = PuffSet(PlumeConfig(max_puffs=400))
-        puffs.resize(5)
-        puffs.data[:] = np.random.default_rng(0).uniform(-5.0, 50.0, puffs.data.shape)  # many outside the area
-        puffs.n_live[:] = [width, width // 2, 0, width, 1]
-        gen = np.random.default_rng(width)
-        out[use_numba] = []
-        for step in range(4):
-            keys, steps = np.arange(5, dtype=np.uint64), np.full(5, step)
-            puffs.transport(keys, steps, 0.2, lambda x, y, gen=gen: gen.normal(size=(*x.shape, 2)))
-            out[use_numba] += [puffs.data.copy(), puffs.n_live.copy()]
-    for got, want in zip(out[True], out[False], strict=True):
+        got[use_numba] = field.velocity_at(points[..., 0], points[..., 1])
+    assert np.array_equal(got[True], got[False])
+    where = (points - lo) / (np.array(hi) - lo) * 2 - 1
+    want = torch.nn.functional.grid_sample(
+        torch.from_numpy(field.grid).permute(1, 0, 3, 2), torch.from_numpy(where[:, None]), mode="bicubic",
+        padding_mode="border", align_corners=True,
+    )[:, :, 0].permute(0, 2, 1).numpy()  # fmt: skip
+    np.testing.assert_allclose(got[True], want, rtol=0, atol=1e-13)
+    beyond = field.velocity_at(np.full((3, 1), hi[0] + 5.0), np.full((3, 1), lo[1] - 5.0))[:, 0]
+    assert np.array_equal(beyond, field.grid[:, :, -1, 0].T)
+
+
+def test_batches_give_the_same_plume_on_any_thread_count_and_leave_torchs_threads_alone():
+    """The compiled step runs a batch's worlds in numba's threads: 1 or 2 threads give the same bits, and
+    starting the pool does not change torch's thread count (numba's OpenMP layer would)."""
+    numba = pytest.importorskip("numba")
+    torch = pytest.importorskip("torch")
+    torch_threads, threads = torch.get_num_threads(), numba.get_num_threads()
+    out = {}
+    try:
+        for n in (1, min(2, numba.config.NUMBA_NUM_THREADS)):
+            numba.set_num_threads(n)
+            plume = FilamentPlume(PlumeConfig(), batch_size=4)
+            plume.reset(seed=3)
+            plume.advance(5.0)
+            out[n] = [plume.wind.grid.copy(), plume.n_live.copy(), plume.concentration_at(np.full((4, 2, 2), 20.0))]
+    finally:
+        numba.set_num_threads(threads)
+    assert torch.get_num_threads() == torch_threads
+    for got, want in zip(*out.values(), strict=True):
         assert np.array_equal(got, want)

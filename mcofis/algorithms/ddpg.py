@@ -29,7 +29,7 @@ from torch import nn
 from mcofis.algorithms.learner import Resumable
 from mcofis.algorithms.replay import ReplayBuffer
 from mcofis.model import MCOTSK
-from odor_marl.checks import check_choice, check_int, check_number
+from odor_marl.checks import check_bool, check_choice, check_int, check_number
 from odor_marl.rollout import Step
 
 
@@ -76,6 +76,7 @@ class DDPGConfig:
         check_int("policy_delay", self.policy_delay, 1, 1000)
         check_number("target_noise", self.target_noise, 0.0, 10.0)
         check_number("target_noise_clip", self.target_noise_clip, 0.0, 10.0)
+        check_bool("twin_critics", self.twin_critics)
 
 
 class Critic(nn.Module):

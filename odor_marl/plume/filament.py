@@ -6,7 +6,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from odor_marl.plume import rng
+from odor_marl.plume import compiled, kernel, rng
 from odor_marl.plume.config import PlumeConfig, steps
 from odor_marl.plume.puffs import PuffSet
 from odor_marl.plume.wind import WindField
@@ -141,12 +141,32 @@ class FilamentPlume(PuffQueries):
     def _run(self, n_steps: int, dt: float) -> None:
         wind_steps = round(dt / self.config.wind_dt)
         keys = self._keys
+        if compiled.USE_NUMBA:
+            self._run_compiled(n_steps, dt, wind_steps)
+        else:
+            for _ in range(n_steps):
+                self.wind.advance(wind_steps)
+                self.puffs.release(keys[:, _RELEASE], self._step, dt)
+                self.puffs.transport(keys[:, _TRANSPORT], self._step, dt, self.wind.velocity_at)
+                self._step += 1
         for _ in range(n_steps):
-            self.wind.advance(wind_steps)
-            self.puffs.release(keys[:, _RELEASE], self._step, dt)
-            self.puffs.transport(keys[:, _TRANSPORT], self._step, dt, self.wind.velocity_at)
-            self._step += 1
             self.time += dt
+
+    def _run_compiled(self, n_steps: int, dt: float, wind_steps: int) -> None:
+        """``_run``'s loop in one compiled call (``kernel.run_steps``), bit-identical to it."""
+        cfg, wind, noise, puffs = self.config, self.wind, self.wind.noise, self.puffs
+        scale = cfg.centre_rel_diff_scale * np.sqrt(cfg.centre_rel_diff_dt * dt)
+        kernel.run_steps(
+            n_steps,
+            self._keys,
+            self._step,
+            (wind.grid, wind.mean, wind._ramp_x, wind._ramp_y, wind.coefficients, wind_steps, cfg.x_min, cfg.y_min,
+             wind.dx, wind.dy),
+            (noise.state, wind._noise_step, noise.m, noise.g, wind.substeps),
+            (puffs.data, puffs.n_live, puffs._release_cdf(dt), puffs.src_xy, dt, float(scale),
+             cfg.puff_spread_rate * dt, cfg.puff_init_r_sq, (cfg.x_min, cfg.x_max, cfg.y_min, cfg.y_max),
+             cfg.vertical_dispersion),
+        )  # fmt: skip
 
 
 def check_points(points: np.ndarray, batch_size: int) -> np.ndarray:

@@ -128,11 +128,8 @@ class PuffSet:
         keep = (x >= cfg.x_min) & (x <= cfg.x_max) & (y >= cfg.y_min) & (y <= cfg.y_max)
         keep &= np.arange(w) < self.n_live[:, None]
         # Stable compaction: survivors move to the front in their order, the removed follow in theirs.
-        if compiled.USE_NUMBA:
-            _compact_compiled(self.data, keep)
-        else:
-            order = np.argsort(~keep, axis=1, kind="stable")
-            self.data[:, :, :w] = np.take_along_axis(self.data[:, :, :w], order[None], axis=2)
+        order = np.argsort(~keep, axis=1, kind="stable")
+        self.data[:, :, :w] = np.take_along_axis(self.data[:, :, :w], order[None], axis=2)
         self.n_live = keep.sum(axis=1)
 
     def concentration_at(self, qx: np.ndarray, qy: np.ndarray, per_source: bool = False) -> np.ndarray:
@@ -147,11 +144,16 @@ class PuffSet:
             (B, n) summed, or (B, n, K) per source.
         """
         cfg = self.config
-        w = self.width
         k = cfg.n_sources
-        shape = (*qx.shape, k) if per_source else qx.shape
+        if compiled.USE_NUMBA:
+            out = np.zeros((*qx.shape, k))
+            cutoff = -np.inf if cfg.conc_cutoff is None else -0.5 * cfg.conc_cutoff**2
+            _concentration_compiled(self.data, self.n_live, np.asarray(qx, dtype=float), np.asarray(qy, dtype=float),
+                                    cfg.puff_mol_amount, cutoff, per_source, out)  # fmt: skip
+            return out if per_source else out[..., 0]
+        w = self.width
         if w == 0:
-            return np.zeros(shape)
+            return np.zeros((*qx.shape, k) if per_source else qx.shape)
         r_sq = self.r_sq[:, None, :w]
         d_sq = (self.x[:, None, :w] - qx[..., None]) ** 2 + (self.y[:, None, :w] - qy[..., None]) ** 2
         d_sq += self.z[:, None, :w] ** 2
@@ -182,17 +184,17 @@ class PuffSet:
 
 
 @numba.njit(cache=True)
-def _compact_compiled(data: np.ndarray, keep: np.ndarray) -> None:
-    """The numpy compaction's permutation (stable argsort of ~keep) applied in place to ``data`` (F, B, n)
-    along its last axis, over the leading w slots of ``keep`` (B, w) bool; a pure reordering of values."""
-    n_fields, w = data.shape[0], keep.shape[1]
-    buffer = np.empty((n_fields, w))
-    for b in range(keep.shape[0]):
-        slot = 0
-        for first_pass in (True, False):  # survivors, then the removed
-            for i in range(w):
-                if keep[b, i] == first_pass:
-                    for f in range(n_fields):
-                        buffer[f, slot] = data[f, b, i]
-                    slot += 1
-        data[:, b, :w] = buffer
+def _concentration_compiled(data: np.ndarray, n_live: np.ndarray, qx: np.ndarray, qy: np.ndarray, amount: float,
+                            cutoff: float, per_source: bool, out: np.ndarray) -> None:  # fmt: skip
+    """``concentration_at``'s numpy sums, puff by puff in slot order (the same expressions), into ``out``
+    (B, n, K) (per source) or its first column (summed); puffs with exponent <= ``cutoff`` add nothing."""
+    for b in range(qx.shape[0]):
+        for q in range(qx.shape[1]):
+            for i in range(n_live[b]):
+                r_sq = data[3, b, i]
+                d_sq = (data[0, b, i] - qx[b, q]) ** 2 + (data[1, b, i] - qy[b, q]) ** 2
+                d_sq += data[2, b, i] ** 2
+                expo = d_sq / (-2.0 * r_sq)
+                if expo > cutoff:
+                    j = int(data[4, b, i]) if per_source else 0
+                    out[b, q, j] += amount / (_TWO_PI_POW_1_5 * r_sq**1.5) * np.exp(expo)

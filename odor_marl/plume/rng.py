@@ -12,13 +12,16 @@ Keys are 64-bit hashes of (seed, stream); two keys' sequences overlap only if th
 multiple of GAMMA within the drawn range, a chance of about 2^-64 per draw.
 
 ``uniform`` runs as a numba ufunc (integer hash, one exact int-to-float conversion: bit-identical to the
-numpy reference) unless ``odor_marl.plume.compiled`` selects numpy.
+numpy reference) unless ``odor_marl.plume.compiled`` selects numpy; ``uniform_scalar`` and ``normal_scalar``
+are the per-number versions the compiled plume step calls.
 """
 
 from __future__ import annotations
 
+import llvmlite.binding as llvm
 import numba
 import numpy as np
+from numba.extending import get_cython_function_address
 from scipy.special import ndtri
 
 from odor_marl.plume import compiled
@@ -62,14 +65,32 @@ def uniform(key: np.ndarray, counter: np.ndarray) -> np.ndarray:
     return ((z >> _S11).astype(np.float64) + 0.5) * _TWO_M53
 
 
-@numba.vectorize(["float64(uint64, uint64)"], cache=True)
-def _uniform_compiled(key: np.uint64, counter: np.uint64) -> np.float64:
-    """``uniform``'s numpy reference per element, as a ufunc: the same uint64 operations (wrapping)."""
+@numba.njit(cache=True)
+def uniform_scalar(key: np.uint64, counter: np.uint64) -> float:
+    """``uniform`` for one (key, counter), compiled: the same uint64 operations (wrapping) as the numpy code."""
     z = key + (counter + _ONE) * _GAMMA
     z = (z ^ (z >> _S30)) * _MIX1
     z = (z ^ (z >> _S27)) * _MIX2
     z = z ^ (z >> _S31)
     return (np.float64(z >> _S11) + 0.5) * _TWO_M53
+
+
+@numba.vectorize(["float64(uint64, uint64)"], cache=True)
+def _uniform_compiled(key: np.uint64, counter: np.uint64) -> np.float64:
+    """``uniform``'s numpy reference per element, as a ufunc."""
+    return uniform_scalar(key, counter)
+
+
+# scipy's own ndtri (the function behind ``scipy.special.ndtri``), called from compiled code by its C address:
+# bit-identical to the numpy path. Linked by symbol name, so the kernels that call it can be cached.
+llvm.add_symbol("odor_marl_ndtri", get_cython_function_address("scipy.special.cython_special", "ndtri"))
+_ndtri = numba.types.ExternalFunction("odor_marl_ndtri", numba.types.float64(numba.types.float64, numba.types.intc))
+
+
+@numba.njit(cache=True)
+def normal_scalar(key: np.uint64, counter: np.uint64) -> float:
+    """``normal`` for one (key, counter), compiled."""
+    return _ndtri(uniform_scalar(key, counter), 0)
 
 
 def normal(key: np.ndarray, counter: np.ndarray) -> np.ndarray:

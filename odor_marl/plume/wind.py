@@ -10,21 +10,20 @@ nodes. Each step (pompy's WindModel.update):
    with centred differences.
 
 Off-grid velocities use bicubic convolution (Keys 1981, a = -0.75: C1 and interpolating) over the
-full grid, ghost ring included, through ``torch.nn.functional.grid_sample``; pompy uses a cubic spline
-over the interior nodes. Our choice, for speed (5-7x faster than a numpy stencil gather), validated by
-the statistics test against pompy.
+full grid, ghost ring included (equal to torch's bicubic ``grid_sample`` to rounding, tested); pompy uses a
+cubic spline over the interior nodes. Our choice, for speed, validated by the statistics test against pompy.
 
-Steps 2-3 run in a numba kernel (``_advance_compiled``) that evaluates every expression of the numpy
-reference (``_advance_numpy``) in the same order, so both give bit-identical grids (tests/test_wind_kernel.py);
-``odor_marl.plume.compiled`` selects the path.
+The ghost ring and PDE (``advance_world``), the corner noise and the lookup (``_bicubic_point``) are
+compiled with numba and evaluate every expression of their numpy references (``_advance_numpy``,
+``ColouredNoise.run``, ``_bicubic_numpy``) in the same order, so both give bit-identical winds
+(tests/test_wind_kernel.py); ``odor_marl.plume.compiled`` selects the path. ``odor_marl.plume.kernel`` runs
+them inside the compiled plume step.
 """
 
 from __future__ import annotations
 
 import numba
 import numpy as np
-import torch
-import torch.nn.functional as F
 from scipy.linalg import cholesky
 
 from odor_marl.plume import compiled, rng
@@ -62,8 +61,8 @@ class ColouredNoise:
     def run(self, key: np.ndarray, first_step: np.ndarray, n_steps: int, every: int) -> np.ndarray:
         """Advance ``n_steps`` noise steps; return the outputs x after every ``every``-th step.
 
-        The recursion is linear, so the state after k steps is M^k s_0 + sum_j M^(k-1-j) g n_j: all
-        steps at once, elementwise (no matrix product, whose rounding could depend on the batch size).
+        One Euler step per noise step, elementwise: x <- m00 x + m01 x' + g0 n, x' <- m10 x + m11 x' + g1 n
+        (the compiled plume step evaluates the same expressions in the same order).
 
         Args:
             key: (B,) uint64 stream keys.
@@ -74,29 +73,17 @@ class ColouredNoise:
         first = np.broadcast_to(np.asarray(first_step, dtype=np.uint64), key.shape)
         step = first[:, None] + np.arange(n_steps, dtype=np.uint64)  # (B, n_steps)
         counters = np.uint64(_INIT_COUNTERS) + step * np.uint64(_N_CORNERS)
-        n = rng.normal(key[:, None, None], counters[:, None, :] + np.arange(_N_CORNERS, dtype=np.uint64)[:, None])
-        phi, conv = self._propagators(n_steps, every)  # (W, 2, 2), (W, 2, n_steps)
-        x0, v0 = self.state[..., 0, None], self.state[..., 1, None]  # (B, 8, 1)
-        forced = (n[:, :, None, None, :] * conv).sum(axis=-1)  # (B, 8, W, 2)
-        states = phi[:, :, 0] * x0[..., None] + phi[:, :, 1] * v0[..., None] + forced
-        self.state = states[:, :, -1]
-        return np.moveaxis(states[..., 0], -1, 0)
-
-    def _propagators(self, n_steps: int, every: int) -> tuple[np.ndarray, np.ndarray]:
-        """M^k and the noise weights M^(k-1-j) g (zero for j >= k) for k = every, 2 every, ..., n_steps."""
-        cache_key = (n_steps, every)
-        if cache_key not in self._cache:
-            powers = [np.eye(2)]
-            for _ in range(n_steps):
-                powers.append(self.m @ powers[-1])
-            ks = range(every, n_steps + 1, every)
-            phi = np.stack([powers[k] for k in ks])
-            conv = np.zeros((len(ks), 2, n_steps))
-            for w, k in enumerate(ks):
-                for j in range(k):
-                    conv[w, :, j] = powers[k - 1 - j] @ self.g
-            self._cache[cache_key] = (phi, conv)
-        return self._cache[cache_key]
+        n = rng.normal(key[:, None, None], counters[:, :, None] + np.arange(_N_CORNERS, dtype=np.uint64))
+        (m00, m01), (m10, m11) = self.m
+        g0, g1 = self.g
+        x, v = self.state[..., 0], self.state[..., 1]  # (B, 8)
+        out = []
+        for t in range(n_steps):
+            x, v = m00 * x + m01 * v + g0 * n[:, t], m10 * x + m11 * v + g1 * n[:, t]
+            if (t + 1) % every == 0:
+                out.append(x)
+        self.state = np.stack([x, v], axis=-1)
+        return np.stack(out) if out else np.zeros((0, *x.shape))
 
 
 class WindField:
@@ -139,17 +126,19 @@ class WindField:
         """Take ``n_steps`` wind steps of ``wind_dt`` (each: noise, ghost ring, interior PDE)."""
         if n_steps == 0:
             return
-        kx, ky = self.config.wind_diffusivity
-        dt = self.config.wind_dt
-        # Coefficients of the Euler update with dt folded in (centred differences).
-        adv_x, adv_y = -0.5 * dt / self.dx, -0.5 * dt / self.dy
-        dif_x, dif_y = 0.5 * kx * dt / self.dx**2, 0.5 * ky * dt / self.dy**2
-        dif_c = -2.0 * (dif_x + dif_y)
         corner_noise = self.noise.run(self.key, self._noise_step, n_steps * self.substeps, self.substeps)
         self._noise_step += n_steps * self.substeps
         step = _advance_compiled if compiled.USE_NUMBA else _advance_numpy
-        step(self.grid, np.ascontiguousarray(corner_noise), self.mean, self._ramp_x, self._ramp_y,
-             adv_x, adv_y, dif_x, dif_y, dif_c)  # fmt: skip
+        step(self.grid, np.ascontiguousarray(corner_noise), self.mean, self._ramp_x, self._ramp_y, *self.coefficients)
+
+    @property
+    def coefficients(self) -> tuple[float, float, float, float, float]:
+        """The Euler update's coefficients with dt folded in (centred differences): adv_x, adv_y (-dt / (2 d),
+        s/m), dif_x, dif_y (k dt / (2 d^2)) and dif_c = -2 (dif_x + dif_y)."""
+        kx, ky = self.config.wind_diffusivity
+        dt = self.config.wind_dt
+        dif_x, dif_y = 0.5 * kx * dt / self.dx**2, 0.5 * ky * dt / self.dy**2
+        return -0.5 * dt / self.dx, -0.5 * dt / self.dy, dif_x, dif_y, -2.0 * (dif_x + dif_y)
 
     def velocity_at(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
         """Wind (m/s) at points x, y of shape (B, n) (one row per world); returns shape (B, n, 2).
@@ -159,15 +148,82 @@ class WindField:
         take the value at its edge.
         """
         c = self.config
-        grid = torch.from_numpy(self.grid).permute(1, 0, 3, 2)  # (B, 2, n_y + 2, n_x + 2): rows are y
-        # Normalised coordinates: -1 and 1 are the centres of the ghost nodes (align_corners=True).
-        span_x = c.x_max - c.x_min + 2 * self.dx
-        span_y = c.y_max - c.y_min + 2 * self.dy
-        where = np.stack([(x - c.x_min + self.dx) / span_x, (y - c.y_min + self.dy) / span_y], axis=-1) * 2 - 1
-        out = F.grid_sample(
-            grid, torch.from_numpy(where[:, None]), mode="bicubic", padding_mode="border", align_corners=True
-        )  # (B, 2, 1, n)
-        return out[:, :, 0].permute(0, 2, 1).numpy()
+        out = np.empty((*np.shape(x), 2))
+        lookup = _bicubic_compiled if compiled.USE_NUMBA else _bicubic_numpy
+        x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+        lookup(self.grid, x, y, c.x_min, c.y_min, self.dx, self.dy, out)
+        return out
+
+
+def _keys_weights(t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Keys (1981) cubic convolution weights, a = -0.75, of the 4 nodes at offsets -1, 0, 1, 2 from a point
+    at fraction ``t`` in [0, 1) of its cell (scalars or arrays; the compiled lookup uses the same expressions)."""
+    a = -0.75
+    x0, x1, x2, x3 = t + 1.0, t, 1.0 - t, 2.0 - t
+    return (((a * x0 - 5.0 * a) * x0 + 8.0 * a) * x0 - 4.0 * a,
+            ((a + 2.0) * x1 - (a + 3.0)) * x1 * x1 + 1.0,
+            ((a + 2.0) * x2 - (a + 3.0)) * x2 * x2 + 1.0,
+            ((a * x3 - 5.0 * a) * x3 + 8.0 * a) * x3 - 4.0 * a)  # fmt: skip
+
+
+_keys_weights_compiled = numba.njit(cache=True)(_keys_weights)
+
+
+def _bicubic_numpy(grid: np.ndarray, x: np.ndarray, y: np.ndarray, x_min: float, y_min: float, dx: float,
+                   dy: float, out: np.ndarray) -> None:  # fmt: skip
+    """Numpy reference of the wind lookup: ``grid`` (2, B, n_x + 2, n_y + 2), points x, y (B, n) (m) -> ``out``
+    (B, n, 2). Grid index of x: (x - x_min) / dx + 1 (the ghost ring is index 0), clipped to the grid; the
+    4 x 4 node taps are clipped too. Interpolates along x, then y."""
+    n_x, n_y = grid.shape[2], grid.shape[3]
+    fx = np.clip((x - x_min) / dx + 1.0, 0.0, n_x - 1.0)
+    fy = np.clip((y - y_min) / dy + 1.0, 0.0, n_y - 1.0)
+    ix, iy = np.floor(fx), np.floor(fy)
+    wx, wy = _keys_weights(fx - ix), _keys_weights(fy - iy)
+    ix, iy = ix.astype(np.int64), iy.astype(np.int64)
+    cols = [np.clip(ix + k - 1, 0, n_x - 1) for k in range(4)]
+    rows = [np.clip(iy + k - 1, 0, n_y - 1) for k in range(4)]
+    world = np.arange(grid.shape[1])[:, None]
+    for c in range(2):
+        g = grid[c]
+        along_x = [wx[0] * g[world, cols[0], r] + wx[1] * g[world, cols[1], r] + wx[2] * g[world, cols[2], r]
+                   + wx[3] * g[world, cols[3], r] for r in rows]  # fmt: skip
+        out[..., c] = wy[0] * along_x[0] + wy[1] * along_x[1] + wy[2] * along_x[2] + wy[3] * along_x[3]
+
+
+@numba.njit(cache=True)
+def _bicubic_point(grid: np.ndarray, b: int, px: float, py: float, x_min: float, y_min: float, dx: float,
+                   dy: float) -> tuple[float, float]:  # fmt: skip
+    """``_bicubic_numpy`` at one point of world b: (u, v), the same expressions in the same order."""
+    n_x, n_y = grid.shape[2], grid.shape[3]
+    fx = min(max((px - x_min) / dx + 1.0, 0.0), n_x - 1.0)
+    fy = min(max((py - y_min) / dy + 1.0, 0.0), n_y - 1.0)
+    ix, iy = np.floor(fx), np.floor(fy)
+    wx = _keys_weights_compiled(fx - ix)
+    wy = _keys_weights_compiled(fy - iy)
+    i, j = int(ix), int(iy)
+    cols = (max(i - 1, 0), min(i, n_x - 1), min(i + 1, n_x - 1), min(i + 2, n_x - 1))
+    rows = (max(j - 1, 0), min(j, n_y - 1), min(j + 1, n_y - 1), min(j + 2, n_y - 1))
+    return (_bicubic_sum(grid[0, b], cols, rows, wx, wy), _bicubic_sum(grid[1, b], cols, rows, wx, wy))
+
+
+@numba.njit(cache=True)
+def _bicubic_sum(g: np.ndarray, cols: tuple, rows: tuple, wx: tuple, wy: tuple) -> float:
+    """sum_r wy[r] (sum_k wx[k] g[cols[k], rows[r]]), each sum left to right (as the numpy reference)."""
+    total = 0.0
+    for n in range(4):
+        r = rows[n]
+        along_x = wx[0] * g[cols[0], r] + wx[1] * g[cols[1], r] + wx[2] * g[cols[2], r] + wx[3] * g[cols[3], r]
+        total = wy[0] * along_x if n == 0 else total + wy[n] * along_x
+    return total
+
+
+@numba.njit(cache=True)
+def _bicubic_compiled(grid: np.ndarray, x: np.ndarray, y: np.ndarray, x_min: float, y_min: float, dx: float,
+                      dy: float, out: np.ndarray) -> None:  # fmt: skip
+    """``_bicubic_numpy`` compiled, point by point."""
+    for b in range(x.shape[0]):
+        for k in range(x.shape[1]):
+            out[b, k, 0], out[b, k, 1] = _bicubic_point(grid, b, x[b, k], y[b, k], x_min, y_min, dx, dy)
 
 
 def _set_ring_numpy(grid: np.ndarray, noise: np.ndarray, mean: np.ndarray, ramp_x: np.ndarray,
@@ -227,40 +283,49 @@ def _advance_compiled(grid: np.ndarray, corner_noise: np.ndarray, mean: np.ndarr
                       dif_c: float) -> None:  # fmt: skip
     """``_advance_numpy`` compiled: the same arguments, the same operations in the same order per node.
 
-    Worlds are independent, so each runs all its steps in turn; within a step every change is computed
-    from the old grid before any node is updated (the Jacobi update of the numpy code). No fastmath, so
-    no reassociation or fused multiply-add: bit-identical to the numpy path.
+    Worlds are independent, so each runs all its steps in turn (``advance_world``).
     """
-    n_steps, n_worlds = corner_noise.shape[0], corner_noise.shape[1]
+    for b in range(corner_noise.shape[1]):
+        advance_world(grid, b, corner_noise[:, b], mean, ramp_x, ramp_y, adv_x, adv_y, dif_x, dif_y, dif_c)
+
+
+@numba.njit(cache=True)
+def advance_world(grid: np.ndarray, b: int, corner_noise: np.ndarray, mean: np.ndarray, ramp_x: np.ndarray,
+                  ramp_y: np.ndarray, adv_x: float, adv_y: float, dif_x: float, dif_y: float,
+                  dif_c: float) -> None:  # fmt: skip
+    """The wind steps of world b, one per row of ``corner_noise`` (n_steps, 8): ghost ring, then the interior.
+
+    Within a step every change is computed from the old grid before any node is updated (the Jacobi update
+    of the numpy code). No fastmath, so no reassociation or fused multiply-add: bit-identical to numpy.
+    """
     nx, ny = grid.shape[2] - 2, grid.shape[3] - 2
     change = np.empty((2, nx, ny))
-    for b in range(n_worlds):
-        for t in range(n_steps):
-            for c in range(2):  # ghost ring, x edges last (as _set_ring_numpy)
-                tl = corner_noise[t, b, 4 * c] + mean[c]
-                tr = corner_noise[t, b, 4 * c + 1] + mean[c]
-                bl = corner_noise[t, b, 4 * c + 2] + mean[c]
-                br = corner_noise[t, b, 4 * c + 3] + mean[c]
-                for i in range(nx + 2):
-                    grid[c, b, i, 0] = tl + (tr - tl) * ramp_x[i]
-                    grid[c, b, i, ny + 1] = bl + (br - bl) * ramp_x[i]
-                for j in range(ny + 2):
-                    grid[c, b, 0, j] = tl + (bl - tl) * ramp_y[j]
-                    grid[c, b, nx + 1, j] = tr + (br - tr) * ramp_y[j]
-            for i in range(1, nx + 1):
-                for j in range(1, ny + 1):
-                    u_adv = grid[0, b, i, j] * adv_x
-                    v_adv = grid[1, b, i, j] * adv_y
-                    for c in range(2):
-                        east, west = grid[c, b, i + 1, j], grid[c, b, i - 1, j]
-                        north, south = grid[c, b, i, j + 1], grid[c, b, i, j - 1]
-                        d = (east - west) * u_adv
-                        d += (north - south) * v_adv
-                        d += (east + west) * dif_x
-                        d += (north + south) * dif_y
-                        d += grid[c, b, i, j] * dif_c
-                        change[c, i - 1, j - 1] = d
-            for c in range(2):
-                for i in range(nx):
-                    for j in range(ny):
-                        grid[c, b, i + 1, j + 1] += change[c, i, j]
+    for t in range(corner_noise.shape[0]):
+        for c in range(2):  # ghost ring, x edges last (as _set_ring_numpy)
+            tl = corner_noise[t, 4 * c] + mean[c]
+            tr = corner_noise[t, 4 * c + 1] + mean[c]
+            bl = corner_noise[t, 4 * c + 2] + mean[c]
+            br = corner_noise[t, 4 * c + 3] + mean[c]
+            for i in range(nx + 2):
+                grid[c, b, i, 0] = tl + (tr - tl) * ramp_x[i]
+                grid[c, b, i, ny + 1] = bl + (br - bl) * ramp_x[i]
+            for j in range(ny + 2):
+                grid[c, b, 0, j] = tl + (bl - tl) * ramp_y[j]
+                grid[c, b, nx + 1, j] = tr + (br - tr) * ramp_y[j]
+        for i in range(1, nx + 1):
+            for j in range(1, ny + 1):
+                u_adv = grid[0, b, i, j] * adv_x
+                v_adv = grid[1, b, i, j] * adv_y
+                for c in range(2):
+                    east, west = grid[c, b, i + 1, j], grid[c, b, i - 1, j]
+                    north, south = grid[c, b, i, j + 1], grid[c, b, i, j - 1]
+                    d = (east - west) * u_adv
+                    d += (north - south) * v_adv
+                    d += (east + west) * dif_x
+                    d += (north + south) * dif_y
+                    d += grid[c, b, i, j] * dif_c
+                    change[c, i - 1, j - 1] = d
+        for c in range(2):
+            for i in range(nx):
+                for j in range(ny):
+                    grid[c, b, i + 1, j + 1] += change[c, i, j]
