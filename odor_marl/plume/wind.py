@@ -155,18 +155,17 @@ class WindField:
         return out
 
 
+@numba.njit(cache=True)
 def _keys_weights(t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Keys (1981) cubic convolution weights, a = -0.75, of the 4 nodes at offsets -1, 0, 1, 2 from a point
-    at fraction ``t`` in [0, 1) of its cell (scalars or arrays; the compiled lookup uses the same expressions)."""
+    at fraction ``t`` in [0, 1) of its cell: scalars (the compiled lookup) or arrays (the numpy reference),
+    the same expressions either way."""
     a = -0.75
     x0, x1, x2, x3 = t + 1.0, t, 1.0 - t, 2.0 - t
     return (((a * x0 - 5.0 * a) * x0 + 8.0 * a) * x0 - 4.0 * a,
             ((a + 2.0) * x1 - (a + 3.0)) * x1 * x1 + 1.0,
             ((a + 2.0) * x2 - (a + 3.0)) * x2 * x2 + 1.0,
             ((a * x3 - 5.0 * a) * x3 + 8.0 * a) * x3 - 4.0 * a)  # fmt: skip
-
-
-_keys_weights_compiled = numba.njit(cache=True)(_keys_weights)
 
 
 def _bicubic_numpy(grid: np.ndarray, x: np.ndarray, y: np.ndarray, x_min: float, y_min: float, dx: float,
@@ -198,8 +197,8 @@ def _bicubic_point(grid: np.ndarray, b: int, px: float, py: float, x_min: float,
     fx = min(max((px - x_min) / dx + 1.0, 0.0), n_x - 1.0)
     fy = min(max((py - y_min) / dy + 1.0, 0.0), n_y - 1.0)
     ix, iy = np.floor(fx), np.floor(fy)
-    wx = _keys_weights_compiled(fx - ix)
-    wy = _keys_weights_compiled(fy - iy)
+    wx = _keys_weights(fx - ix)
+    wy = _keys_weights(fy - iy)
     i, j = int(ix), int(iy)
     cols = (max(i - 1, 0), min(i, n_x - 1), min(i + 1, n_x - 1), min(i + 2, n_x - 1))
     rows = (max(j - 1, 0), min(j, n_y - 1), min(j + 1, n_y - 1), min(j + 2, n_y - 1))
