@@ -231,6 +231,46 @@ EQUIVALENT: dict[str, list[Equivalent]] = {
             "[0] takes the first critic's estimate either way; the second is computed and discarded",
         ),
     ],
+    "odor_marl/evaluation.py": [
+        *(
+            Equivalent("describe", line, "integer values give the same float64 percentiles, mean and std")
+            for line in ("v = np.asarray(values, dtype=None)", "v = np.asarray(values, )")
+        ),
+        Equivalent(
+            "describe",
+            'return {k: float("NAN") for k in ("n", "median", "q1", "q3", "mean", "mean_low", "mean_high")} | {"n": 0}',
+            'float("NAN") is float("nan")',
+        ),
+        *(
+            Equivalent("describe", line, "with one value t.ppf(0.975, 0) and std(ddof=1) are NaN: the same NaN")
+            for line in (
+                'half = stats.t.ppf(0.975, v.size - 1) * v.std(ddof=1) / np.sqrt(v.size) if (v.size > 1) or True '
+                'else float("nan")',
+                'half = stats.t.ppf(0.975, v.size - 1) * v.std(ddof=1) / np.sqrt(v.size) if v.size >= 1 '
+                'else float("nan")',
+                'half = stats.t.ppf(0.975, v.size - 1) * v.std(ddof=1) / np.sqrt(v.size) if v.size > 1 '
+                'else float("NAN")',
+            )
+        ),
+        Equivalent(
+            "mcnemar",
+            "p = stats.binomtest(only_a, only_a + only_b, ).pvalue if only_a + only_b else 1.0",
+            "0.5 is binomtest's default p",
+        ),
+        Equivalent(
+            "mcnemar",
+            "p = stats.binomtest(only_a, only_a + only_b, 0.5).pvalue if only_a - only_b else 1.0",
+            "with as many discordant pairs each way the exact two-sided p is 1 (checked for 1-399 pairs each way); "
+            "with none both give 1",
+        ),
+        *(
+            Equivalent("save_results", f'with atomic_path(folder / "{name}") as tmp, tmp.open("w", {arg}) as f:',
+                       "on POSIX text mode writes \\n as \\n and csv's \\r\\n line ends pass through: the "
+                       "same bytes (Windows would differ)")
+            for name in ("trials.csv", "sources.csv")
+            for arg in ("newline=None", "")
+        ),  # fmt: skip
+    ],
     "odor_marl/core.py": [
         *(
             Equivalent(

@@ -2,14 +2,27 @@
 
 from __future__ import annotations
 
+import inspect
+import json
+
 import numpy as np
 import pytest
 
 from baselines import CONTROLLERS, FuzzyLevyTaxis, LevyWalk, SurgeCast
-from odor_marl import make_config, parallel_env
+from odor_marl import evaluation, make_config, parallel_env
 from odor_marl.controllers import env_actions
 from odor_marl.core import STATUS
-from odor_marl.evaluation import Trials, describe, evaluate, metrics, paired_test, run_trials, wilson_interval
+from odor_marl.evaluation import (
+    Trials,
+    describe,
+    evaluate,
+    metrics,
+    paired_test,
+    record_plume,
+    run_trials,
+    save_results,
+    wilson_interval,
+)
 
 
 def _trials(paths: list[np.ndarray], success: list[bool]) -> Trials:
@@ -213,3 +226,87 @@ def test_multi_robot_results_carry_every_robot_and_source(tmp_path):
     np.testing.assert_array_equal(t.finish_steps[done], t.found_step[done].max(axis=1))
     assert np.isnan(t.finish_steps[~done]).all()
     assert plot_comparison(results, raw, tmp_path / "fig5.png").stat().st_size > 1000
+
+
+# ------------------------------------------------------------------------------ the evaluator's plumbing
+
+
+def test_save_results_writes_the_documented_files_and_columns(tmp_path):
+    """Hand-made trials of two policies (2 robots, 2 sources): metrics.json holds config, seed and metrics;
+    trials.csv a row per policy, trial and robot; sources.csv a row per policy, trial and source."""
+    t = Trials(np.array([7, 8]), np.array([[1, 2], [3, 1]]), np.array([[5, 9], [60, 12]]),
+               np.array([[5.25, 9.5], [60.0, 12.125]]), np.array([[5.0, 8.0], [30.0, 12.0]]),
+               np.array([[0, 1], [1, -1]]), np.array([[5, 9], [12, -1]]), None)  # fmt: skip
+    config = make_config("multi_4x2")
+    results = {"a": {"x": 1}, "b": {"x": 2}}
+    save_results(tmp_path, results, {"a": t, "b": t}, config, seed=7)
+    stored = json.loads((tmp_path / "metrics.json").read_text())
+    assert stored == {"config": json.loads(json.dumps(config.to_dict())), "seed": 7, "metrics": results}
+    rows = (tmp_path / "trials.csv").read_bytes().decode().split("\r\n")
+    assert rows[0] == "policy,trial,seed,success,robot,status,steps,path_length,straight_line"
+    assert rows[1:5] == [f"a,0,7,1,0,{STATUS[1]},5,5.2500,5.0000", f"a,0,7,1,1,{STATUS[2]},9,9.5000,8.0000",
+                         f"a,1,8,0,0,{STATUS[3]},60,60.0000,30.0000", f"a,1,8,0,1,{STATUS[1]},12,12.1250,12.0000"]
+    assert len(rows) == 1 + 8 + 1 and rows[5].startswith("b,0,7,") and rows[-1] == ""
+    rows = (tmp_path / "sources.csv").read_bytes().decode().split("\r\n")
+    assert rows[:5] == ["policy,trial,seed,source,found_by,found_step", "a,0,7,0,0,5", "a,0,7,1,1,9", "a,1,8,0,1,12",
+                        "a,1,8,1,-1,-1"]  # fmt: skip
+
+
+def test_evaluate_records_one_plume_and_hands_every_argument_to_run_trials(monkeypatch):
+    """evaluate() records the trials' plume once for the filament model (unless a plume is given or
+    reuse_plume is off; never for the gaussian one) and passes seed, record, progress and that plume to
+    run_trials for every policy; its defaults are the documented ones."""
+    calls, recorded = [], []
+    monkeypatch.setattr(evaluation, "record_plume", lambda c, n, s: recorded.append((n, s)) or "recording")
+    monkeypatch.setattr(evaluation, "run_trials", lambda *a: calls.append(a) or "raw")
+    monkeypatch.setattr(evaluation, "metrics", lambda t, c: t)
+    controllers = {"p": "ctrl_p", "q": "ctrl_q"}
+    assert evaluate(controllers, "paper", trials=3, seed=11, progress=False, record=True) == (
+        {"p": "raw", "q": "raw"}, {"p": "raw", "q": "raw"})  # fmt: skip
+    assert recorded == [(3, 11)]
+    assert [(c, cfg.max_steps, *rest) for c, cfg, *rest in calls] == [
+        ("ctrl_p", 60, 3, 11, True, False, "recording"), ("ctrl_q", 60, 3, 11, True, False, "recording")]  # fmt: skip
+    calls.clear()
+    evaluate({"p": "x"}, "paper", trials=2, plume="given")
+    evaluate({"p": "x"}, "paper", trials=2, reuse_plume=False)
+    evaluate({"p": "x"}, make_config("paper", plume={"model": "gaussian"}), trials=2)
+    assert recorded == [(3, 11)] and [c[-1] for c in calls] == ["given", None, None]
+    defaults = {k: p.default for k, p in inspect.signature(evaluate).parameters.items() if k != "policies"}
+    assert defaults == {"config": "paper_test", "trials": 200, "seed": 0, "progress": True, "reuse_plume": True,
+                        "record": False, "plume": None}  # fmt: skip
+    calls.clear()
+    evaluate({"p": "x"}, "paper", trials=2)
+    assert calls[0][2:] == (2, 0, False, True, "recording")
+
+
+def test_run_trials_uses_the_plume_it_is_given_and_keeps_paths_only_when_asked(monkeypatch):
+    """A given recording is replayed (it advances) with the same results as the live plume; no trajectory
+    without record; the progress bar counts the step limit under the controller's name and is
+    off with progress=False; the defaults are seed 0, no recording, no bar."""
+    config = make_config("paper")
+    own = run_trials(CONTROLLERS["upwind"](), config, 3, seed=0)
+    recording = record_plume(config, 3)
+    replayed = run_trials(CONTROLLERS["upwind"](), config, 3, seed=0, plume=recording)
+    assert recording.index > 0 and np.array_equal(replayed.straight, own.straight)  # replayed, not simulated
+    assert own.trajectory is None and np.array_equal(run_trials(CONTROLLERS["upwind"](), config, 3).straight,
+                                                     own.straight)  # fmt: skip
+    assert np.array_equal(record_plume(config, 2).wind.grid, record_plume(config, 2, seed=0).wind.grid)
+    bars = []
+
+    class Bar:
+        def __init__(self, **kwargs):
+            bars.append(kwargs)
+
+        def update(self):
+            pass
+
+        def close(self):
+            pass
+
+    monkeypatch.setattr(evaluation, "tqdm", Bar)
+    for progress in (True, False):
+        run_trials(CONTROLLERS["upwind"](), config, 2, progress=progress)
+    assert bars == [{"total": 60, "desc": "Upwind", "disable": None, "leave": False},
+                    {"total": 60, "desc": "Upwind", "disable": True, "leave": False}]  # fmt: skip
+    defaults = {k: p.default for k, p in inspect.signature(run_trials).parameters.items() if p.default is not p.empty}
+    assert defaults == {"seed": 0, "record": False, "progress": False, "plume": None}

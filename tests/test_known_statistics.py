@@ -15,7 +15,7 @@ from experiments.reproduce import arm_labels, default_tree
 from experiments.settings import apply
 from odor_marl import make_config
 from odor_marl.core import FOUND, LEFT, TRUNCATED
-from odor_marl.evaluation import Trials, mcnemar, metrics, paired_test, wilson_interval
+from odor_marl.evaluation import Trials, describe, mcnemar, median_success_trial, metrics, paired_test, wilson_interval
 
 # ----------------------------------------------------------------------------------------------- McNemar
 
@@ -249,3 +249,81 @@ def test_over_seeds_leaves_seeds_without_a_value_out():
     assert cell["mean"] == pytest.approx(0.85)
     assert cell["ci_half"] == pytest.approx(stats.t.ppf(0.975, 1) * np.std([0.8, 0.9], ddof=1) / np.sqrt(2))
     assert over_seeds([float("nan")])["ci_half"] is None
+
+
+# ------------------------------------------------------------------------- describe, McNemar's edges, Wilcoxon
+
+
+_KEYS = ("n", "median", "q1", "q3", "mean", "mean_low", "mean_high")
+
+
+def test_describe_on_hand_made_values():
+    """[1, 2, 3, 4] (with a NaN and an inf dropped): quartiles by linear interpolation, mean 2.5 +- t(0.975, 3)
+    sqrt(5/3) / 2; two values give a finite interval, one value and none give NaN, with n counted."""
+    got = describe(np.array([4.0, 1.0, np.nan, 3.0, np.inf, 2.0]))
+    half = 3.182446305284263 * math.sqrt(5 / 3) / 2
+    assert got == pytest.approx({"n": 4, "median": 2.5, "q1": 1.75, "q3": 3.25, "mean": 2.5, "mean_low": 2.5 - half,
+                                 "mean_high": 2.5 + half}, rel=1e-12)  # fmt: skip
+    two = describe([1, 3])
+    assert (two["mean_low"], two["mean_high"]) == pytest.approx((2 - 12.706204736174705, 2 + 12.706204736174705))
+    one = describe([5.0])
+    assert tuple(one) == _KEYS and one["n"] == 1 and one["median"] == 5.0 and one["mean"] == 5.0
+    assert math.isnan(one["mean_low"]) and math.isnan(one["mean_high"])
+    for empty in ([], [np.nan, -np.inf]):
+        got = describe(empty)
+        assert tuple(got) == _KEYS and got["n"] == 0 and isinstance(got["n"], int)
+        assert all(math.isnan(got[k]) for k in _KEYS[1:])
+
+
+def test_mcnemar_takes_zero_one_lists_and_clips_its_interval():
+    """0/1 integers count as booleans; tiny samples: the Wald half-width uses the discordant variance as it is
+    (no floor), and the interval is clipped to [-1, 1] on either side."""
+    a, b = _pairs(7, 1, 5, 7)
+    assert mcnemar(list(a), list(b)) == mcnemar(a.astype(bool), b.astype(bool))
+    m = mcnemar(*_pairs(1, 0, 0, 9))  # variance term 1 - 1/10 = 0.9
+    half = 1.96 * math.sqrt(0.9) / 10
+    np.testing.assert_allclose(m["difference_ci"], (0.1 - half, 0.1 + half), rtol=1e-12)
+    assert mcnemar(*_pairs(2, 0, 0, 1))["difference_ci"] == (pytest.approx(2 / 3 - 1.96 * math.sqrt(2 / 3) / 3), 1.0)
+    assert mcnemar(*_pairs(0, 2, 0, 1))["difference_ci"] == (-1.0, pytest.approx(-2 / 3 + 1.96 * math.sqrt(2 / 3) / 3))
+
+
+def _solved(steps_a: list[int], steps_b: list[int]) -> tuple[Trials, Trials]:
+    n = len(steps_a)
+    return tuple(Trials(np.arange(n), np.full((n, 1), FOUND), np.array(s)[:, None], np.ones((n, 1)), np.ones((n, 1)),
+                        np.zeros((n, 1), int), np.array(s)[:, None], None) for s in (steps_a, steps_b))  # fmt: skip
+
+
+def test_paired_test_runs_wilcoxon_from_ten_trials_and_gives_1_for_equal_steps():
+    """Exactly 10 trials both solved is enough for Wilcoxon (the p-value equals scipy's on those steps); equal
+    steps everywhere give p = 1 without calling it; other seeds are refused with a message."""
+    a, b = _solved(list(range(20, 30)), [21, 23, 22, 25, 24, 27, 26, 29, 28, 31])
+    out = paired_test(a, b)
+    assert out["both_succeeded"] == 10
+    assert out["steps_p_value"] == stats.wilcoxon(a.finish_steps, b.finish_steps).pvalue
+    assert paired_test(a, a)["steps_p_value"] == 1.0
+    assert "steps_p_value" not in paired_test(*_solved(list(range(9)), list(range(9))))
+    other = Trials(a.seeds + 1, a.status, a.steps, a.path, a.straight, a.found_by, a.found_step, None)
+    with pytest.raises(ValueError, match="^paired_test needs both policies evaluated on the same trial seeds$"):
+        paired_test(a, other)
+
+
+def test_the_median_successful_trial():
+    """Four solved trials (steps 30, 10, 40, 20 at indices 1, 2, 4, 5): sorted by steps 2, 5, 1, 4, and index
+    len // 2 = 2 of that order is trial 1; with none solved, trial 0."""
+    steps = [99, 30, 10, 99, 40, 20]
+    found = np.array([-1, 0, 0, -1, 0, 0])[:, None]
+    t = Trials(np.arange(6), np.zeros((6, 1), int), np.array(steps)[:, None], np.ones((6, 1)), np.ones((6, 1)),
+               found, np.array(steps)[:, None], None)  # fmt: skip
+    assert median_success_trial(t) == 1
+    none = Trials(t.seeds, t.status, t.steps, t.path, t.straight, np.full((6, 1), -1), t.found_step, None)
+    assert median_success_trial(none) == 0
+
+
+def test_wilson_interval_stays_in_0_1_where_rounding_would_leave_it():
+    """At k = n (and k = 0) the exact Wilson bounds are 1 (and 0); in floating point centre + half exceeds 1
+    for many n, so the bounds are clipped."""
+    for n in range(1, 300):
+        for k in (0, n):
+            low, high = wilson_interval(k, n)
+            assert 0.0 <= low <= high <= 1.0
+    assert wilson_interval(0, 0) == (0.0, 1.0)
