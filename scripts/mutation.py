@@ -147,7 +147,280 @@ class Equivalent:
 
 
 _TAN_PERIOD = "tan has period pi, so tan(pi (rnd -/+ 0.5 -/+ 1)) = tan(pi (rnd - 0.5)); only the rounding differs"
+#: Reasons shared by the wind module's equivalent mutants.
+_WIND = {
+    'tap': "the fifth tap's indices are computed and never used",
+    'neg': 'numpy infers a dimension from any negative size, not only -1',
+    'placeholder': 'a placeholder that reset() replaces before any use',
+    'counters': 'the counters become int64 or float64 holding the same integers (< 2^53), and rng casts them to uint64',
+    'g0': 'g = (0, G w^2 dt): the noise enters through the velocity only, so g0 * n adds zero either way',
+    'paths': 'the compiled and numpy paths are bit-identical (tests/test_wind_kernel.py)',
+    'float': 'every caller passes float arrays; integer arrays give the same float64 arithmetic on both paths',
+}
+#: Reasons shared by the puff module's equivalent mutants.
+_PUFFS = {
+    'counters': 'the counters become int64 or float64 holding the same integers (< 2^53), and rng casts them to uint64',
+    'tie': 'differs only when a uniform equals a Poisson CDF value exactly, a chance of ~1e-16 per draw',
+    'dead': 'the one extra slot marked new lies past n_live: a dead slot in every world',
+    'edge': "differs only for a puff exactly on the area's edge, a chance of ~0 with continuous noise",
+    'axes': 'draws normals no axis uses; the counters are slot * 3 + axis, so the used axes keep their numbers',
+    'defaults': "numpy's defaults: argsort and take_along_axis work on the last axis (1 here), and kind is case-blind",
+    'floats': 'PlumeConfig stores the sources as floats',
+    'placeholder': 'a placeholder that reset() or resize() replaces before any use',
+    'table': 'a longer table only adds entries equal to 1.0, which no uniform in (0, 1) exceeds',
+    'float_in': 'every caller passes float arrays; integer arrays give the same float64 arithmetic',
+}
 EQUIVALENT: dict[str, list[Equivalent]] = {
+    "odor_marl/plume/puffs.py": [
+        Equivalent(
+            'PuffSet.__init__',
+            'self.src_xy = np.array(config.sources, dtype=None)  # (K, 2)',
+            _PUFFS['floats'],
+        ),
+        Equivalent('PuffSet.__init__', 'self.src_xy = np.array(config.sources, )  # (K, 2)', _PUFFS['floats']),
+        Equivalent('PuffSet.__init__', 'self.resize(1)', _PUFFS['placeholder']),
+        Equivalent(
+            'PuffSet._release_cdf',
+            'n = int(lam.max() + 13 * np.sqrt(lam.max()) + 20)  # P(count >= n) < 1e-20',
+            _PUFFS['table'],
+        ),
+        Equivalent(
+            'PuffSet._release_cdf',
+            'n = int(lam.max() + 12 * np.sqrt(lam.max()) + 21)  # P(count >= n) < 1e-20',
+            _PUFFS['table'],
+        ),
+        Equivalent(
+            'PuffSet.concentration_at',
+            '_concentration_compiled(self.data, self.n_live, np.asarray(qx, dtype=None), np.asarray(qy,'
+            ' dtype=float),',
+            _PUFFS['float_in'],
+        ),
+        Equivalent(
+            'PuffSet.concentration_at',
+            '_concentration_compiled(self.data, self.n_live, np.asarray(qx, ), np.asarray(qy, '
+            'dtype=float),',
+            _PUFFS['float_in'],
+        ),
+        Equivalent(
+            'PuffSet.concentration_at',
+            '_concentration_compiled(self.data, self.n_live, np.asarray(qx, dtype=float), '
+            'np.asarray(qy, dtype=None),',
+            _PUFFS['float_in'],
+        ),
+        Equivalent(
+            'PuffSet.concentration_at',
+            '_concentration_compiled(self.data, self.n_live, np.asarray(qx, dtype=float), '
+            'np.asarray(qy, ),',
+            _PUFFS['float_in'],
+        ),
+        Equivalent(
+            'PuffSet.release',
+            'counters = np.asarray(step, dtype=None)[:, None] * np.uint64(k) + np.arange(k, '
+            'dtype=np.uint64)',
+            _PUFFS['counters'],
+        ),
+        Equivalent(
+            'PuffSet.release',
+            'counters = np.asarray(step, )[:, None] * np.uint64(k) + np.arange(k, dtype=np.uint64)',
+            _PUFFS['counters'],
+        ),
+        Equivalent(
+            'PuffSet.release',
+            'counters = np.asarray(step, dtype=np.uint64)[:, None] * np.uint64(k) + np.arange(k, '
+            'dtype=None)',
+            _PUFFS['counters'],
+        ),
+        Equivalent(
+            'PuffSet.release',
+            'counters = np.asarray(step, dtype=np.uint64)[:, None] * np.uint64(k) + np.arange(k, )',
+            _PUFFS['counters'],
+        ),
+        Equivalent(
+            'PuffSet.transport',
+            'slots = np.asarray(step, dtype=None)[:, None] * np.uint64(cfg.max_puffs) + np.arange(w, '
+            'dtype=np.uint64)',
+            _PUFFS['counters'],
+        ),
+        Equivalent(
+            'PuffSet.transport',
+            'slots = np.asarray(step, )[:, None] * np.uint64(cfg.max_puffs) + np.arange(w, '
+            'dtype=np.uint64)',
+            _PUFFS['counters'],
+        ),
+        Equivalent(
+            'PuffSet.transport',
+            'slots = np.asarray(step, dtype=np.uint64)[:, None] * np.uint64(cfg.max_puffs) + '
+            'np.arange(w, dtype=None)',
+            _PUFFS['counters'],
+        ),
+        Equivalent(
+            'PuffSet.transport',
+            'slots = np.asarray(step, dtype=np.uint64)[:, None] * np.uint64(cfg.max_puffs) + '
+            'np.arange(w, )',
+            _PUFFS['counters'],
+        ),
+        Equivalent(
+            'PuffSet.transport',
+            'counters = slots[..., None] * np.uint64(3) + np.arange(n_axes, dtype=None)  # (B, w, axes)',
+            _PUFFS['counters'],
+        ),
+        Equivalent(
+            'PuffSet.transport',
+            'counters = slots[..., None] * np.uint64(3) + np.arange(n_axes, )  # (B, w, axes)',
+            _PUFFS['counters'],
+        ),
+        Equivalent(
+            'PuffSet.release',
+            'counts = (u[..., None] >= self._release_cdf(dt)[None]).sum(axis=-1)  # inverse Poisson CDF',
+            _PUFFS['tie'],
+        ),
+        Equivalent('PuffSet.release', 'new = (rank >= 0) & (rank <= n_new[:, None])', _PUFFS['dead']),
+        Equivalent('PuffSet.transport', 'n_axes = 3 if (cfg.vertical_dispersion) or True else 2', _PUFFS['axes']),
+        Equivalent('PuffSet.transport', 'n_axes = 4 if cfg.vertical_dispersion else 2', _PUFFS['axes']),
+        Equivalent('PuffSet.transport', 'n_axes = 3 if cfg.vertical_dispersion else 3', _PUFFS['axes']),
+        Equivalent(
+            'PuffSet.transport',
+            'keep = (x > cfg.x_min) & (x <= cfg.x_max) & (y >= cfg.y_min) & (y <= cfg.y_max)',
+            _PUFFS['edge'],
+        ),
+        Equivalent(
+            'PuffSet.transport',
+            'keep = (x >= cfg.x_min) & (x < cfg.x_max) & (y >= cfg.y_min) & (y <= cfg.y_max)',
+            _PUFFS['edge'],
+        ),
+        Equivalent(
+            'PuffSet.transport',
+            'keep = (x >= cfg.x_min) & (x <= cfg.x_max) & (y > cfg.y_min) & (y <= cfg.y_max)',
+            _PUFFS['edge'],
+        ),
+        Equivalent(
+            'PuffSet.transport',
+            'keep = (x >= cfg.x_min) & (x <= cfg.x_max) & (y >= cfg.y_min) & (y < cfg.y_max)',
+            _PUFFS['edge'],
+        ),
+        Equivalent('PuffSet.transport', 'order = np.argsort(~keep, kind="stable")', _PUFFS['defaults']),
+        Equivalent('PuffSet.transport', 'order = np.argsort(~keep, axis=1, kind="STABLE")', _PUFFS['defaults']),
+        Equivalent(
+            'PuffSet.transport',
+            'self.data[:, :, :w] = np.take_along_axis(self.data[:, :, :w], order[None], )',
+            _PUFFS['defaults'],
+        ),
+    ],
+    "odor_marl/plume/wind.py": [
+        Equivalent('_bicubic_numpy', 'cols = [np.clip(ix + k - 1, 0, n_x - 1) for k in range(5)]', _WIND['tap']),
+        Equivalent('_bicubic_numpy', 'rows = [np.clip(iy + k - 1, 0, n_y - 1) for k in range(5)]', _WIND['tap']),
+        Equivalent(
+            '_set_ring_numpy',
+            'corners = noise.reshape(-2, 2, 4) + mean[None, :, None]  # (B, component, corner)',
+            _WIND['neg'],
+        ),
+        Equivalent(
+            'ColouredNoise.reset',
+            'z = rng.normal(key[:, None], np.arange(_INIT_COUNTERS, dtype=np.uint64)).reshape(-2, '
+            '_N_CORNERS, 2)',
+            _WIND['neg'],
+        ),
+        Equivalent('ColouredNoise.__init__', 'self.state = None', _WIND['placeholder']),
+        Equivalent('ColouredNoise.__init__', 'self.state = np.zeros((1, _N_CORNERS, 2))', _WIND['placeholder']),
+        Equivalent('ColouredNoise.__init__', 'self.state = np.zeros((0, _N_CORNERS, 3))', _WIND['placeholder']),
+        Equivalent('WindField.__init__', 'self.grid = None', _WIND['placeholder']),
+        Equivalent('WindField.__init__', 'self.grid = np.zeros((3, 0, nx + 2, ny + 2))', _WIND['placeholder']),
+        Equivalent('WindField.__init__', 'self.grid = np.zeros((2, 1, nx + 2, ny + 2))', _WIND['placeholder']),
+        Equivalent('WindField.__init__', 'self.grid = np.zeros((2, 0, nx - 2, ny + 2))', _WIND['placeholder']),
+        Equivalent('WindField.__init__', 'self.grid = np.zeros((2, 0, nx + 3, ny + 2))', _WIND['placeholder']),
+        Equivalent('WindField.__init__', 'self.grid = np.zeros((2, 0, nx + 2, ny - 2))', _WIND['placeholder']),
+        Equivalent('WindField.__init__', 'self.grid = np.zeros((2, 0, nx + 2, ny + 3))', _WIND['placeholder']),
+        Equivalent('WindField.__init__', 'self._noise_step = None', _WIND['placeholder']),
+        Equivalent('WindField.__init__', 'self._noise_step = np.zeros(0, dtype=None)', _WIND['placeholder']),
+        Equivalent('WindField.__init__', 'self._noise_step = np.zeros(0, )', _WIND['placeholder']),
+        Equivalent('WindField.__init__', 'self._noise_step = np.zeros(1, dtype=np.int64)', _WIND['placeholder']),
+        Equivalent(
+            'ColouredNoise.reset',
+            'z = rng.normal(key[:, None], np.arange(_INIT_COUNTERS, dtype=None)).reshape(-1, '
+            '_N_CORNERS, 2)',
+            _WIND['counters'],
+        ),
+        Equivalent(
+            'ColouredNoise.reset',
+            'z = rng.normal(key[:, None], np.arange(_INIT_COUNTERS, )).reshape(-1, _N_CORNERS, 2)',
+            _WIND['counters'],
+        ),
+        Equivalent(
+            'ColouredNoise.run',
+            'first = np.broadcast_to(np.asarray(first_step, dtype=None), key.shape)',
+            _WIND['counters'],
+        ),
+        Equivalent(
+            'ColouredNoise.run',
+            'first = np.broadcast_to(np.asarray(first_step, ), key.shape)',
+            _WIND['counters'],
+        ),
+        Equivalent(
+            'ColouredNoise.run',
+            'step = first[:, None] + np.arange(n_steps, dtype=None)  # (B, n_steps)',
+            _WIND['counters'],
+        ),
+        Equivalent(
+            'ColouredNoise.run',
+            'step = first[:, None] + np.arange(n_steps, )  # (B, n_steps)',
+            _WIND['counters'],
+        ),
+        Equivalent(
+            'ColouredNoise.run',
+            'n = rng.normal(key[:, None, None], counters[:, :, None] + np.arange(_N_CORNERS, '
+            'dtype=None))',
+            _WIND['counters'],
+        ),
+        Equivalent(
+            'ColouredNoise.run',
+            'n = rng.normal(key[:, None, None], counters[:, :, None] + np.arange(_N_CORNERS, ))',
+            _WIND['counters'],
+        ),
+        Equivalent('WindField.reset', 'self._noise_step = np.zeros(len(key), dtype=None)', _WIND['counters']),
+        Equivalent('WindField.reset', 'self._noise_step = np.zeros(len(key), )', _WIND['counters']),
+        Equivalent(
+            'ColouredNoise.run',
+            'x, v = m00 * x + m01 * v - g0 * n[:, t], m10 * x + m11 * v + g1 * n[:, t]',
+            _WIND['g0'],
+        ),
+        Equivalent(
+            'ColouredNoise.run',
+            'x, v = m00 * x + m01 * v + g0 / n[:, t], m10 * x + m11 * v + g1 * n[:, t]',
+            _WIND['g0'],
+        ),
+        Equivalent(
+            'WindField.advance',
+            'step = _advance_compiled if (compiled.USE_NUMBA) and False else _advance_numpy',
+            _WIND['paths'],
+        ),
+        Equivalent(
+            'WindField.advance',
+            'step = _advance_compiled if (compiled.USE_NUMBA) or True else _advance_numpy',
+            _WIND['paths'],
+        ),
+        Equivalent(
+            'WindField.velocity_at',
+            'lookup = _bicubic_compiled if (compiled.USE_NUMBA) and False else _bicubic_numpy',
+            _WIND['paths'],
+        ),
+        Equivalent(
+            'WindField.velocity_at',
+            'lookup = _bicubic_compiled if (compiled.USE_NUMBA) or True else _bicubic_numpy',
+            _WIND['paths'],
+        ),
+        Equivalent(
+            'WindField.velocity_at',
+            'x, y = np.asarray(x, dtype=None), np.asarray(y, dtype=float)',
+            _WIND['float'],
+        ),
+        Equivalent('WindField.velocity_at', 'x, y = np.asarray(x, ), np.asarray(y, dtype=float)', _WIND['float']),
+        Equivalent(
+            'WindField.velocity_at',
+            'x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=None)',
+            _WIND['float'],
+        ),
+        Equivalent('WindField.velocity_at', 'x, y = np.asarray(x, dtype=float), np.asarray(y, )', _WIND['float']),
+    ],
     "odor_marl/actions.py": [
         Equivalent(
             "wrap_angle",
@@ -282,7 +555,7 @@ EQUIVALENT: dict[str, list[Equivalent]] = {
         ),
         Equivalent(
             "SearchCore.step",
-            "actions = np.clip(np.where(act[..., None], actions, 1.0), -1.0, 1.0)",
+            "actions = np.minimum(np.maximum(np.where(act[..., None], actions, 1.0), -1.0), 1.0)  # np.clip, faster",
             "finished robots' decoded heading and length are discarded by np.where(act, ...) either way",
         ),
         *(
@@ -293,8 +566,6 @@ EQUIVALENT: dict[str, list[Equivalent]] = {
                 "to uint64",
             )
             for line in (
-                "counters = (np.uint64(self.t * self.n_robots) + np.arange(self.n_robots, dtype=None))[:, None]",
-                "counters = (np.uint64(self.t * self.n_robots) + np.arange(self.n_robots, ))[:, None]",
                 "rnd = uniform(self._keys[:, _LEVY, None, None], counters * np.uint64(2) + np.arange(2, dtype=None))",
                 "rnd = uniform(self._keys[:, _LEVY, None, None], counters * np.uint64(2) + np.arange(2, ))",
             )

@@ -13,6 +13,7 @@ from odor_marl import SearchCore, make_config
 from odor_marl.actions import levy_action, wrap_angle
 from odor_marl.plume.config import PlumeConfig
 from odor_marl.plume.filament import world_seeds
+from odor_marl.plume.puffs import PuffSet
 from odor_marl.plume.rng import stream_keys, uniform
 from odor_marl.plume.wind import WindField
 
@@ -250,3 +251,133 @@ def test_velocity_at_is_interpolating_on_the_nodes():
     g = wind.grid[:, :, i - 1 : i + 3, j]  # (2, B, 4)
     keys = (g @ np.array([-3.0, 19.0, 19.0, -3.0]) / 32).T  # (B, 2)
     np.testing.assert_allclose(mid, keys, rtol=0, atol=1e-10)
+
+
+# ------------------------------------------------------------------ the wind's reset state and its lookup
+
+
+def test_reset_draws_the_corner_noise_from_its_stationary_covariance():
+    """20,000 worlds x 8 corners: the sample covariance of (x, x') matches P = M P M^T + g g^T (the
+    Cholesky factor applied as lower-triangular: x = l00 z0, x' = l10 z0 + l11 z1)."""
+    config = PlumeConfig()
+    field = WindField(config)
+    field.reset(stream_keys(np.arange(20_000), 3)[:, 0])
+    state = field.noise.state.reshape(-1, 2)
+    want = config.noise_recursion()[2]
+    got = np.cov(state.T)
+    np.testing.assert_allclose(got, want, rtol=0.03, atol=0.03 * np.sqrt(want[0, 0] * want[1, 1]))
+    assert abs(np.corrcoef(state.T)[0, 1] - want[0, 1] / np.sqrt(want[0, 0] * want[1, 1])) < 0.02
+
+
+def test_the_ghost_ring_at_reset_and_after_one_step_is_linear_between_the_corners():
+    """After reset, each ghost edge runs linearly from its corner to the next (fraction i / (n - 1)), the
+    corners being the mean wind plus the noise outputs x; one wind step moves the grid."""
+    config = PlumeConfig(wind_speed=1.3, wind_direction=0.4)
+    field = WindField(config)
+    field.reset(stream_keys(np.arange(3), 3)[:, 0])
+    nx, ny = field.grid.shape[2], field.grid.shape[3]
+    corners = field.noise.state[..., 0].reshape(3, 2, 4) + field.mean[None, :, None]  # tl, tr, bl, br
+    tl, tr, bl, br = (corners[..., j].T[..., None] for j in range(4))  # (2, B, 1)
+    fx, fy = np.arange(nx) / (nx - 1), np.arange(ny) / (ny - 1)
+    np.testing.assert_allclose(field.grid[:, :, 1:-1, 0], (tl + (tr - tl) * fx)[:, :, 1:-1], rtol=1e-14)
+    np.testing.assert_allclose(field.grid[:, :, 1:-1, -1], (bl + (br - bl) * fx)[:, :, 1:-1], rtol=1e-14)
+    np.testing.assert_allclose(field.grid[:, :, 0, :], tl + (bl - tl) * fy, rtol=1e-14)
+    np.testing.assert_allclose(field.grid[:, :, -1, :], tr + (br - tr) * fy, rtol=1e-14)
+    before = field.grid.copy()
+    field.advance(1)
+    assert not np.array_equal(field.grid, before)
+
+
+def test_the_corner_noise_returns_no_outputs_for_fewer_steps_than_one_interval():
+    field = WindField(PlumeConfig())
+    field.reset(stream_keys(np.arange(2), 3)[:, 0])
+    out = field.noise.run(field.key, 0, 3, 5)
+    assert out.shape == (0, 2, 8)
+
+
+@pytest.mark.parametrize("area", [{}, {"x_min": -3.0, "x_max": 41.0, "y_min": -7.0, "y_max": 12.0}])
+def test_the_lookup_takes_the_edge_value_beyond_the_ghost_ring_on_every_side(area: dict, monkeypatch):
+    """Half a cell and far beyond each corner of the ghost ring (so beyond both of its sides), both lookups
+    return the corner node's value exactly (the coordinates are clipped, so no stencil weights remain); also
+    in an area that does not start at 0."""
+    from odor_marl.plume import compiled
+
+    config = PlumeConfig(**area)
+    field = WindField(config)
+    field.reset(stream_keys(np.arange(2), 3)[:, 0])
+    field.grid += np.random.default_rng(5).normal(size=field.grid.shape)
+    lo_x, hi_x = config.x_min - field.dx, config.x_max + field.dx
+    lo_y, hi_y = config.y_min - field.dy, config.y_max + field.dy
+    points, nodes = [], []
+    for beyond in (0.5, 7.0):  # half a cell and far beyond each corner of the ghost ring
+        bx, by = beyond * field.dx, beyond * field.dy
+        points += [(lo_x - bx, lo_y - by), (hi_x + bx, lo_y - by), (lo_x - bx, hi_y + by), (hi_x + bx, hi_y + by)]
+        nodes += [(0, 0), (-1, 0), (0, -1), (-1, -1)]
+    p = np.broadcast_to(np.array(points), (2, len(points), 2))
+    want = np.stack([field.grid[:, :, i, j].T for i, j in nodes], axis=1)  # (B, n, 2)
+    for use_numba in (True, False):
+        monkeypatch.setattr(compiled, "USE_NUMBA", use_numba)
+        np.testing.assert_array_equal(field.velocity_at(p[..., 0], p[..., 1]), want)
+
+
+# ------------------------------------------------------------- the puff set's numpy path on hand-made puffs
+
+
+def _puffs(**overrides) -> PuffSet:
+    puffs = PuffSet(PlumeConfig(sources=((5.0, 0.0), (5.0, 6.0)), release_rate=(10.0, 6.0), **overrides))
+    puffs.resize(2)
+    return puffs
+
+
+@pytest.mark.parametrize("use_numba", [True, False])
+def test_one_puff_gives_the_gaussian_and_an_empty_set_gives_zeros(use_numba: bool, monkeypatch):
+    """One puff (r^2 = 0.04, at (10, 1, 0.1), source 1) in world 0, none in world 1: the reading at (10.3, 0.8)
+    is Q / ((2 pi)^1.5 r^3) exp(-d^2 / (2 r^2)); per source it sits in column 1; summed by default."""
+    from odor_marl.plume import compiled
+
+    monkeypatch.setattr(compiled, "USE_NUMBA", use_numba)
+    puffs = _puffs()
+    q = np.array([[10.3], [10.3]]), np.array([[0.8], [0.8]])
+    assert puffs.concentration_at(*q).shape == (2, 1) and not puffs.concentration_at(*q).any()
+    assert puffs.concentration_at(*q, per_source=True).shape == (2, 1, 2)
+    puffs.x[0, 0], puffs.y[0, 0], puffs.z[0, 0], puffs.r_sq[0, 0], puffs.source[0, 0] = 10.0, 1.0, 0.1, 0.04, 1.0
+    puffs.x[0, 1:5] = 10.0  # stale slots past n_live add nothing
+    puffs.n_live[:] = [1, 0]
+    d_sq = 0.3**2 + 0.2**2 + 0.1**2
+    want = 8.3e8 / ((2 * np.pi) ** 1.5 * 0.04**1.5) * np.exp(-d_sq / 0.08)
+    got = puffs.concentration_at(*q)
+    assert got.shape == (2, 1) and got[0, 0] == pytest.approx(want, rel=1e-12) and got[1, 0] == 0.0
+    per = puffs.concentration_at(*q, per_source=True)
+    assert per[0, 0, 1] == pytest.approx(want, rel=1e-12) and per[0, 0, 0] == 0.0 and not per[1].any()
+    grid = puffs.concentration_grid(0, np.array([10.3, 11.0]), np.array([0.8]))
+    np.testing.assert_allclose(grid[0, 0], want, rtol=1e-12)
+
+
+def test_a_single_puff_moves_with_the_wind_and_leaves_at_the_edge():
+    """No centre-relative noise, wind (2, -1) m/s: a lone puff moves by wind x dt and grows by spread x dt; the
+    numpy transport drops it once it is past x_max, keeping the others in order."""
+    puffs = _puffs(centre_rel_diff_scale=0.0, vertical_dispersion=False)
+    puffs.x[0, 0], puffs.y[0, 0], puffs.r_sq[0, 0] = 20.0, 0.0, 0.001
+    puffs.n_live[:] = [1, 0]
+    wind = lambda x, y: np.broadcast_to(np.array([2.0, -1.0]), (*x.shape, 2))  # noqa: E731
+    keys, step = np.arange(2, dtype=np.uint64), np.zeros(2, dtype=np.int64)
+    puffs.transport(keys, step, 0.5, wind)
+    assert (puffs.x[0, 0], puffs.y[0, 0]) == (21.0, -0.5) and puffs.r_sq[0, 0] == pytest.approx(0.001 + 0.0005)
+    puffs.x[0, :3], puffs.y[0, :3] = [39.5, 10.0, 30.0], [0.0, 0.0, 1.0]
+    puffs.n_live[:] = [3, 0]
+    puffs.transport(keys, step + 1, 0.5, wind)
+    assert puffs.n_live.tolist() == [2, 0] and puffs.x[0, :2].tolist() == [11.0, 31.0]
+
+
+def test_a_copy_of_a_puff_set_keeps_its_views_on_its_own_block():
+    """deepcopy / pickle keep only the block: the copy's x, y, ... are views of the copy's data, and changing
+    the copy leaves the original alone."""
+    import copy
+    import pickle
+
+    puffs = _puffs()
+    puffs.x[0, 0] = 3.0
+    for twin in (copy.deepcopy(puffs), pickle.loads(pickle.dumps(puffs))):
+        assert "x" not in puffs.__getstate__() and "data" in puffs.__getstate__()
+        twin.x[0, 0] = 7.0
+        assert twin.data[0, 0, 0] == 7.0 and puffs.x[0, 0] == 3.0 and twin.source is not puffs.source

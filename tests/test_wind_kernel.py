@@ -54,6 +54,9 @@ def test_kernel_grids_equal_numpy(batch: int, config_name: str, integration: str
 
 
 _EPISODES = {
+    "three sources, cut-off": dict(
+        sources=((5.0, 0.0), (5.0, 6.0), (8.0, -5.0)), release_rate=(10.0, 6.0, 3.0), conc_cutoff=3.0
+    ),
     "two sources": dict(sources=((5.0, 0.0), (5.0, 6.0)), release_rate=(10.0, 6.0)),
     "capped, flat, sqrt_dt": dict(
         sources=((5.0, 0.0), (5.0, 6.0)),
@@ -78,6 +81,7 @@ def _episode(use_numba: bool, monkeypatch: pytest.MonkeyPatch, **overrides) -> l
         plume.advance(1.0)
         out += [
             plume.concentration_at(points, per_source=True),
+            plume.concentration_at(points),
             plume.wind_at(points),
             plume.wind.grid.copy(),
             plume.n_live.copy(),
@@ -93,7 +97,7 @@ def test_plume_episode_equal_with_and_without_kernel(name: str, monkeypatch: pyt
     fast = _episode(True, monkeypatch, **_EPISODES[name])
     reference = _episode(False, monkeypatch, **_EPISODES[name])
     assert fast[0].max() > 0  # the points see odour
-    assert (max(n.max() for n in fast[3::7]) == 150) == ("capped" in name)
+    assert (max(n.max() for n in fast[4::8]) == 150) == ("capped" in name)
     for got, want in zip(fast, reference, strict=True):
         assert np.array_equal(got, want)
 

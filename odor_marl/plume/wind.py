@@ -45,7 +45,6 @@ class ColouredNoise:
         self.m, self.g, cov = config.noise_recursion()  # cov: stationary, for a warm initial state
         self._chol = cholesky(cov, lower=True) if np.any(cov) else np.zeros((2, 2))
         self.state = np.zeros((0, _N_CORNERS, 2))
-        self._cache: dict[tuple[int, int], tuple[np.ndarray, np.ndarray]] = {}
 
     @property
     def stationary_std(self) -> float:
