@@ -526,6 +526,11 @@ EQUIVALENT: dict[str, list[Equivalent]] = {
             )
         ),
         Equivalent(
+            "paired_test",
+            'out["steps_p_value"] = float(stats.wilcoxon(da, db).pvalue) if (np.any(da != db)) or True else 1.0',
+            "scipy's wilcoxon gives p = 1 when every difference is zero, the value the guard returns",
+        ),
+        Equivalent(
             "mcnemar",
             "p = stats.binomtest(only_a, only_a + only_b, ).pvalue if only_a + only_b else 1.0",
             "0.5 is binomtest's default p",

@@ -275,8 +275,10 @@ def test_evaluate_records_one_plume_and_hands_every_argument_to_run_trials(monke
     assert defaults == {"config": "paper_test", "trials": 200, "seed": 0, "progress": True, "reuse_plume": True,
                         "record": False, "plume": None}  # fmt: skip
     calls.clear()
-    evaluate({"p": "x"}, "paper", trials=2)
-    assert calls[0][2:] == (2, 0, False, True, "recording")
+    evaluate({"p": "x"})  # the defaults, as the function sees them
+    assert calls[0][1] == make_config("paper_test") and calls[0][2:] == (200, 0, False, True, "recording")
+    evaluate({"p": "x"}, make_config("paper", plume={"model": "recorded"}), trials=2)
+    assert recorded[-1] == (2, 0)
 
 
 def test_run_trials_uses_the_plume_it_is_given_and_keeps_paths_only_when_asked(monkeypatch):
@@ -306,7 +308,9 @@ def test_run_trials_uses_the_plume_it_is_given_and_keeps_paths_only_when_asked(m
     monkeypatch.setattr(evaluation, "tqdm", Bar)
     for progress in (True, False):
         run_trials(CONTROLLERS["upwind"](), config, 2, progress=progress)
+    run_trials(CONTROLLERS["upwind"](), config, 2)
     assert bars == [{"total": 60, "desc": "Upwind", "disable": None, "leave": False},
+                    {"total": 60, "desc": "Upwind", "disable": True, "leave": False},
                     {"total": 60, "desc": "Upwind", "disable": True, "leave": False}]  # fmt: skip
     defaults = {k: p.default for k, p in inspect.signature(run_trials).parameters.items() if p.default is not p.empty}
     assert defaults == {"seed": 0, "record": False, "progress": False, "plume": None}

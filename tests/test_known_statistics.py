@@ -276,10 +276,11 @@ def test_describe_on_hand_made_values():
 
 
 def test_mcnemar_takes_zero_one_lists_and_clips_its_interval():
-    """0/1 integers count as booleans; tiny samples: the Wald half-width uses the discordant variance as it is
-    (no floor), and the interval is clipped to [-1, 1] on either side."""
+    """0/1 integers and other truthy numbers count as booleans; tiny samples: the Wald half-width uses the
+    discordant variance as it is (no floor), and the interval is clipped to [-1, 1] on either side."""
     a, b = _pairs(7, 1, 5, 7)
     assert mcnemar(list(a), list(b)) == mcnemar(a.astype(bool), b.astype(bool))
+    assert mcnemar(a * 0.5, b * 2.0) == mcnemar(a.astype(bool), b.astype(bool))  # any truthy value succeeds
     m = mcnemar(*_pairs(1, 0, 0, 9))  # variance term 1 - 1/10 = 0.9
     half = 1.96 * math.sqrt(0.9) / 10
     np.testing.assert_allclose(m["difference_ci"], (0.1 - half, 0.1 + half), rtol=1e-12)

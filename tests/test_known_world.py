@@ -381,3 +381,20 @@ def test_a_copy_of_a_puff_set_keeps_its_views_on_its_own_block():
         assert "x" not in puffs.__getstate__() and "data" in puffs.__getstate__()
         twin.x[0, 0] = 7.0
         assert twin.data[0, 0, 0] == 7.0 and puffs.x[0, 0] == 3.0 and twin.source is not puffs.source
+
+
+def test_reset_state_is_the_lower_cholesky_factor_times_its_normals():
+    """The initial (x, x') of each corner is L z, L the lower Cholesky factor of the stationary covariance and
+    z the 16 normals of counters 0-15 of the world's wind stream (pairs per corner), exactly."""
+    from scipy.linalg import cholesky
+
+    from odor_marl.plume.rng import normal
+
+    config = PlumeConfig()
+    field = WindField(config)
+    keys = stream_keys(np.arange(3), 3)[:, 0]
+    field.reset(keys)
+    lower = cholesky(config.noise_recursion()[2], lower=True)
+    z = normal(keys[:, None], np.arange(16, dtype=np.uint64)).reshape(3, 8, 2)
+    want = np.stack([lower[0, 0] * z[..., 0], lower[1, 0] * z[..., 0] + lower[1, 1] * z[..., 1]], axis=-1)
+    assert lower[1, 0] != 0.0 and np.array_equal(field.noise.state, want)
