@@ -173,6 +173,11 @@ _PUFFS = {
 EQUIVALENT: dict[str, list[Equivalent]] = {
     "odor_marl/plume/puffs.py": [
         Equivalent(
+            "PuffSet.concentration_at",
+            "expo = np.where(expo >= -0.5 * cfg.conc_cutoff**2, expo, -np.inf)  # batches bit-identical",
+            "differs only for a puff exactly at the cut-off distance, a chance of ~0 with continuous positions",
+        ),
+        Equivalent(
             'PuffSet.__init__',
             'self.src_xy = np.array(config.sources, dtype=None)  # (K, 2)',
             _PUFFS['floats'],

@@ -341,7 +341,7 @@ def test_one_puff_gives_the_gaussian_and_an_empty_set_gives_zeros(use_numba: boo
     assert puffs.concentration_at(*q).shape == (2, 1) and not puffs.concentration_at(*q).any()
     assert puffs.concentration_at(*q, per_source=True).shape == (2, 1, 2)
     puffs.x[0, 0], puffs.y[0, 0], puffs.z[0, 0], puffs.r_sq[0, 0], puffs.source[0, 0] = 10.0, 1.0, 0.1, 0.04, 1.0
-    puffs.x[0, 1:5] = 10.0  # stale slots past n_live add nothing
+    puffs.x[0, 1:5], puffs.y[0, 1:5] = 10.3, 0.8  # stale slots past n_live, on the query point, add nothing
     puffs.n_live[:] = [1, 0]
     d_sq = 0.3**2 + 0.2**2 + 0.1**2
     want = 8.3e8 / ((2 * np.pi) ** 1.5 * 0.04**1.5) * np.exp(-d_sq / 0.08)
