@@ -13,13 +13,13 @@ from pathlib import Path
 import numpy as np
 from tqdm.auto import tqdm
 
+from experiments.judging import BLIND, ceiling, masked, odour_share
 from odor_marl.config import SearchConfig
-from odor_marl.controllers import Controller
-from odor_marl.evaluation import record_plume, run_trials, wilson_interval
+from odor_marl.controllers import Controller, OdourBlind
+from odor_marl.evaluation import record_batches, run_trials, wilson_interval
 from odor_marl.io import write_json
+from odor_marl.observations import odour_columns
 
-#: Trials per recorded plume (~170 MB each at the paper's settings).
-BATCH = 200
 #: Where the wind direction is measured (m): the middle of the 20 m the robots travel upwind.
 WIND_PROBE = (15.0, 0.0)
 
@@ -39,21 +39,28 @@ def wind_directions(plume, config: SearchConfig) -> np.ndarray:
 
 def evaluate_cell(config: SearchConfig, policies: dict[str, Controller], trials: int, first_trial: int) -> dict:
     """Per policy the success rate and its Wilson 95 % interval on trials ``first_trial`` onwards, the
-    per-trial outcomes (for paired tests across cells), and the wind-direction std over all trials and steps."""
-    success = {name: [] for name in policies}
+    per-trial outcomes (for paired tests across cells), its odour share (against itself with its readings
+    masked, McNemar; ``experiments.judging``); the cell's blind ceiling (the best of Straight and Upwind where
+    they are among the policies, and every masked twin); and the wind-direction std over all trials and steps."""
+    columns = odour_columns(config)
+    runs = {**policies, **{masked(n): OdourBlind(c, columns) for n, c in policies.items()}}
+    success = {name: [] for name in runs}
     directions = []
-    for start in range(first_trial, first_trial + trials, BATCH):
-        n = min(BATCH, first_trial + trials - start)
-        plume = record_plume(config, n, start)
-        for name, controller in policies.items():
+    for start, plume in record_batches(config, trials, first_trial):
+        n = plume.batch_size
+        for name, controller in runs.items():
             success[name].append(run_trials(controller, config, n, start, plume=plume).success)
         directions.append(wind_directions(plume, config))
     out = {"trials": trials, "wind_dir_std_deg": float(np.concatenate(directions, axis=1).std()), "policies": {}}
-    for name, parts in success.items():
-        wins = np.concatenate(parts)
-        ci = wilson_interval(int(wins.sum()), trials)
-        out["policies"][name] = {"success_rate": float(wins.mean()), "success_ci": ci,
-                                 "outcomes": wins.astype(int).tolist()}  # fmt: skip
+    wins = {name: np.concatenate(parts) for name, parts in success.items()}
+    for name in policies:
+        ci = wilson_interval(int(wins[name].sum()), trials)
+        out["policies"][name] = {"success_rate": float(wins[name].mean()), "success_ci": ci,
+                                 "outcomes": wins[name].astype(int).tolist(),
+                                 **odour_share(wins[name], wins[masked(name)])}  # fmt: skip
+    blind = {n: float(wins[n].mean()) for n in policies if n in BLIND} | {masked(n): float(wins[masked(n)].mean())
+                                                                          for n in policies}  # fmt: skip
+    out["blind_ceiling"] = ceiling(blind)
     return out
 
 
@@ -63,7 +70,7 @@ def run_cells(path: str | Path, settings: dict, cells: dict[str, SearchConfig], 
     ``settings`` (plain data) and controllers skips the cells already there with the same world, so an
     interrupted study resumes and a changed one recomputes what changed."""
     path = Path(path)
-    settings = json.loads(json.dumps({**settings, "policies": list(policies)}))
+    settings = json.loads(json.dumps({**settings, "policies": list(policies), "judged": True}))
     done: dict[str, dict] = {}
     if path.exists():
         saved = json.loads(path.read_text())

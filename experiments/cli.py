@@ -55,6 +55,9 @@ def _controller_parsers(sub) -> None:
     v.add_argument("--trials", type=int, default=200)
     v.add_argument("--seed", type=int, default=0)
     v.add_argument("--out", default="results/evaluate")
+    v.add_argument("--ceiling-trials", type=int, default=200,
+                   help="calibration trials on which the blind ceiling's constant policies are chosen (0: Straight, "
+                   "Upwind and the masked policies only; default %(default)s)")  # fmt: skip
     v.set_defaults(func=commands.evaluate_command)
     c = sub.add_parser("collect", help="teacher data: state-action pairs {C_t, dC_t, alpha, beta, mu} to .npz")
     _config_options(c, "paper", "SearchConfig/PlumeConfig")
@@ -106,6 +109,14 @@ def _study_parsers(sub) -> None:
     _config_options(q, None, "setting of the reproduction (env fields apply to both envs; ddpg.*, train.*, "
                     "model.*, supervised.*, reproduce.*)")  # fmt: skip
     q.set_defaults(func=commands.reproduce_command)
+    b = sub.add_parser("benchmark", help="every baseline on every task that needs odour, against its blind ceiling")
+    b.add_argument("--out", default=None, help="output folder (default: results/benchmark, or "
+                   "results/benchmark_quick with --quick)")  # fmt: skip
+    b.add_argument("--quick", action="store_true", help="every task at toy sizes (a few minutes; for CI)")
+    b.add_argument("--backend", choices=("sequential", "ray"), default=None, help="run the tasks in turn or on Ray")
+    b.add_argument("--address", default=None, help="a Ray cluster's address (default: ray.init() on this machine)")
+    _config_options(b, None, "BenchmarkConfig")
+    b.set_defaults(func=commands.benchmark_command)
     s = sub.add_parser("study", help="studies of the paper's world and beyond it (see odor-marl study -h)")
     studies = s.add_subparsers(dest="study", required=True)
     c = studies.add_parser("calibrate", help="the calibrated world: the noise gain where the teacher reaches ~85 %%")
@@ -134,6 +145,15 @@ def _study_parsers(sub) -> None:
                    help="an odor-marl reproduce folder of the same world, set beside the N = K = 1 cell")
     _config_options(u, None, "MultiConfig (multi.*) or DDPGConfig (ddpg.*)")
     u.set_defaults(func=commands.multi_command)
+    y = studies.add_parser("memory", help="MCOTSK actors with memory trained by the framework on the benchmark's "
+                           "tasks: teacher, BC, BC + DDPG, RL only, CEM (and MADDPG), 5 seeds")  # fmt: skip
+    y.add_argument("--out", default=None, help="output folder (default: results/memory, or results/memory_quick "
+                   "with --quick)")  # fmt: skip
+    y.add_argument("--quick", action="store_true", help="one task, two seeds at toy sizes (for CI)")
+    y.add_argument("--backend", choices=("sequential", "ray"), default=None, help="run the units in turn or on Ray")
+    y.add_argument("--address", default=None, help="a Ray cluster's address (default: ray.init() on this machine)")
+    _config_options(y, None, "MemoryConfig")
+    y.set_defaults(func=commands.memory_command)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -16,14 +16,17 @@ from experiments.training import run_training, save_supervised_run
 from mcofis.algorithms.ddpg import DDPGConfig
 from mcofis.controller import ActorController
 from mcofis.model import MCOTSK, MCOTSKConfig
-from mcofis.rules import format_rules
+from mcofis.rules import format_rules, loss_response
 from mcofis.supervised import SupervisedConfig, train_supervised
 from mcofis.trainer import TrainConfig
 from odor_marl.config import make_config
+from odor_marl.controllers import OdourBlind
 from odor_marl.datasets import collect_pairs, save_pairs
 from odor_marl.evaluation import evaluate, median_success_trial, paired_test, record_plume, save_results
 from odor_marl.io import write_json
+from odor_marl.observations import odour_columns
 from odor_marl.plume.config import PlumeConfig
+from odor_marl.seeds import BENCHMARK_FIRST
 
 DEFAULT_POLICIES = ("teacher", "upwind", "straight", "surge_cast", "chemotaxis", "levy_walk", "random_walk")
 
@@ -103,35 +106,63 @@ def policy(name: str):
 
 
 def evaluate_command(args: argparse.Namespace) -> int:
+    from experiments.judging import BLIND, blind_policies, cached_blind_search, ceiling, masked, odour_share
+
     config = _search(args)
     policies = {name: policy(name) for name in args.policies}
+    first = BENCHMARK_FIRST
+    if args.ceiling_trials and args.seed < first + args.ceiling_trials and first < args.seed + args.trials:
+        raise ValueError(f"trials {args.seed}..{args.seed + args.trials - 1} overlap the blind ceiling's calibration "
+                         f"trials {first}..{first + args.ceiling_trials - 1}; choose another --seed")  # fmt: skip
     t0 = time.perf_counter()
+    blind = {"straight": CONTROLLERS["straight"](), "upwind": CONTROLLERS["upwind"]()}
+    if args.ceiling_trials:
+        blind = blind_policies(cached_blind_search(Path(args.out) / "blind_search.json", config, args.ceiling_trials))
+    t_search = time.perf_counter() - t0
     plume = record_plume(config, args.trials, args.seed)
-    t_plume = time.perf_counter() - t0
-    results, raw = evaluate(policies, config, args.trials, args.seed, record=True, plume=plume)
-    print(f"plume recorded in {t_plume:.1f} s, then {(time.perf_counter() - t0 - t_plume) / len(raw):.2f} s per policy")
+    t_plume = time.perf_counter() - t0 - t_search
+    columns = odour_columns(config)
+    everything = {**policies, **{masked(n): OdourBlind(c, columns) for n, c in policies.items()},
+                  **{n: c for n, c in blind.items() if n not in policies}}  # fmt: skip
+    results, raw = evaluate(everything, config, args.trials, args.seed, record=True, plume=plume)
+    print(f"blind policies chosen in {t_search:.1f} s, plume recorded in {t_plume:.1f} s, then "
+          f"{(time.perf_counter() - t0 - t_search - t_plume) / len(raw):.2f} s per policy")  # fmt: skip
     print(f"{args.trials} trials per policy on {args.config}, seeds {args.seed}..{args.seed + args.trials - 1}: "
           f"{time.perf_counter() - t0:.1f} s")  # fmt: skip
-    print("| policy | success (95 % CI) | steps, median [q1, q3] | distance overhead, median [q1, q3] |")
-    print("|---|---|---|---|")
-    for name, m in results.items():
+    shares = {n: odour_share(raw[n].success, raw[masked(n)].success) for n in policies}
+    blind_rates = {n: results[n]["success_rate"] for n in blind} | {masked(n): s["masked_success"]
+                                                                     for n, s in shares.items()}  # fmt: skip
+    top = ceiling(blind_rates)
+    print("| policy | success (95 % CI) | steps, median [q1, q3] | distance overhead, median [q1, q3] | masked success "
+          "| odour share, McNemar p |")  # fmt: skip
+    print("|---|---|---|---|---|---|")
+    for name in [*policies, *(n for n in blind if n not in policies)]:
+        m = results[name]
         lo, hi = m["success_ci"]
         st, ov = m["steps"], m["distance_overhead"]
         steps = f"{st['median']:.0f} [{st['q1']:.0f}, {st['q3']:.0f}]" if st["n"] else "- (no success)"
         overhead = f"{ov['median']:.2f} [{ov['q1']:.2f}, {ov['q3']:.2f}]" if ov["n"] else "-"
-        print(f"| {name} | {m['success_rate']:.1%} ({lo:.1%}-{hi:.1%}) | {steps} | {overhead} |")
+        s = shares.get(name)
+        share = "- | - (blind)" if s is None else (f"{s['masked_success']:.1%} | {100 * s['odour_share']:+.1f} points, "
+                                                   f"p = {s['odour_share_p']:.2g}{' (uses odour)' * s['uses_odour']}")
+        print(f"| {name} | {m['success_rate']:.1%} ({lo:.1%}-{hi:.1%}) | {steps} | {overhead} | {share} |")
+    named = ceiling({n: results[n]["success_rate"] for n in blind if n in BLIND})
+    print(f"blind ceiling on these trials: {top['success']:.1%} ({top['policy']}); among {', '.join(blind)}: "
+          f"{named['success']:.1%} ({named['policy']}). A policy uses odour when its share is > 0 at p < 0.05.")
     first = args.policies[0]
     for other in args.policies[1:]:
         test = paired_test(raw[first], raw[other])
         print(f"{first} vs {other}: McNemar p = {test['success_p_value']:.2g} ({test['only_first_succeeded']} trials "
               f"only {first}, {test['only_second_succeeded']} only {other})")  # fmt: skip
     folder = save_results(args.out, results, raw, config, args.seed)
-    plot_comparison(results, raw, folder / "fig5_comparison.png")
+    write_json(folder / "judging.json", {"odour_share": shares, "blind_ceiling": top, "named_blind_ceiling": named,
+                                         "blind_policies": list(blind)})  # fmt: skip
+    plot_comparison({n: results[n] for n in policies}, raw, folder / "fig5_comparison.png")
     trial = median_success_trial(raw[first])
     plot_trajectory(plume, raw[first], config, trial, folder / "fig6_trajectory.png", title=first)
     trial_video(plume, raw[first], config, trial, folder / "fig6_trajectory.gif", title=first)
-    print(f"wrote {folder}/metrics.json, trials.csv, sources.csv, fig5_comparison.png, fig6_trajectory.png/.gif "
-          f"(trial {trial} of {first}, the successful one with median steps)")  # fmt: skip
+    print(f"wrote {folder}/metrics.json, judging.json, trials.csv, sources.csv, fig5_comparison.png, "
+          f"fig6_trajectory.png/.gif (trial {trial} of {first}, the successful one with median steps)")  # fmt: skip
     return 0
 
 
@@ -212,6 +243,9 @@ def reproduce_command(args: argparse.Namespace) -> int:
 def rules(args: argparse.Namespace) -> int:
     actor = MCOTSK.load(args.actor)
     print(format_rules(actor))
+    response = loss_response(actor)
+    if response is not None:
+        print("\n" + response)
     if args.plot:
         print(f"wrote {plot_memberships(actor, args.plot)}")
     return 0
@@ -287,4 +321,39 @@ def multi_command(args: argparse.Namespace) -> int:
     multi(args.out, tree, reproduction=args.reproduction)
     print((Path(args.out) / "report.md").read_text())
     print(f"done in {time.perf_counter() - t0:.0f} s -> {args.out}")
+    return 0
+
+
+def benchmark_command(args: argparse.Namespace) -> int:
+    from experiments.benchmark import QUICK, BenchmarkConfig, benchmark
+    from experiments.benchmark_report import summary_table
+
+    shorthands = {"backend": args.backend, "address": args.address}
+    overrides = (QUICK if args.quick else {}) | {k: v for k, v in shorthands.items() if v is not None}
+    cfg = settings.apply({"benchmark": BenchmarkConfig()}, overrides | settings.parse_set(args.set))["benchmark"]
+    out = args.out or ("results/benchmark_quick" if args.quick else "results/benchmark")
+    t0 = time.perf_counter()
+    result = benchmark(out, cfg)
+    print(summary_table(result))
+    print(f"{len(result['tasks'])} tasks in {time.perf_counter() - t0:.0f} s -> {out}/benchmark.md")
+    return 0
+
+
+#: ``odor-marl study memory --quick``: one task, two seeds at toy sizes.
+QUICK_MEMORY = {"tasks": ["search_lateral_v0"], "seeds": 2, "teacher_trials": 6, "n_rules": 4, "episodes": 8,
+                "worlds": 4, "calibration_trials": 8, "cem_trials": 8, "cem_iterations": 1, "cem_population": 4,
+                "cem_elite": 2, "test_trials": 10}  # fmt: skip
+
+
+def memory_command(args: argparse.Namespace) -> int:
+    from experiments.memory import MemoryConfig, memory_study
+
+    shorthands = {"backend": args.backend, "address": args.address}
+    overrides = (QUICK_MEMORY if args.quick else {}) | {k: v for k, v in shorthands.items() if v is not None}
+    cfg = settings.apply({"memory": MemoryConfig()}, overrides | settings.parse_set(args.set))["memory"]
+    out = args.out or ("results/memory_quick" if args.quick else "results/memory")
+    t0 = time.perf_counter()
+    memory_study(out, cfg)
+    print((Path(out) / "report.md").read_text())
+    print(f"done in {time.perf_counter() - t0:.0f} s -> {out}/report.md")
     return 0

@@ -20,18 +20,22 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 
 from baselines import CONTROLLERS, FuzzyLevyTaxis
+from experiments import units as units_
+from experiments.judging import BLIND, ceiling, masked, odour_share
 from experiments.reproduce import Stage
 from experiments.settings import Tree, to_dict
-from experiments.training import initial_actor
+from experiments.training import initial_actor, method_file
 from mcofis.algorithms.ddpg import DDPGConfig
 from mcofis.controller import ActorController
 from mcofis.supervised import SupervisedConfig, train_supervised
 from mcofis.trainer import TrainConfig, Trainer
 from odor_marl.checks import check_choice, check_int
 from odor_marl.config import SearchConfig, make_config
+from odor_marl.controllers import OdourBlind
 from odor_marl.datasets import collect_pairs
 from odor_marl.evaluation import evaluate
 from odor_marl.io import write_json
+from odor_marl.observations import odour_columns
 
 LAYOUTS = {1: ((5.0, 0.0),), 2: ((5.0, -3.0), (5.0, 3.0)), 3: ((5.0, -5.0), (5.0, 0.0), (5.0, 5.0))}
 BASELINES = ("teacher", "upwind", "straight", "surge_cast")
@@ -92,7 +96,7 @@ def run_unit(out: str, cfg: MultiConfig, ddpg: DDPGConfig, n: int, k: int, seed:
     settings = json.loads(json.dumps({"multi": {**asdict(cfg), "robots": n, "sources": k, "backend": None,
                                                 "address": None}, "ddpg": asdict(ddpg), "seed": seed,
                                       "train_env": train_env.to_dict(), "test_env": test_env.to_dict(),
-                                      "teacher": FuzzyLevyTaxis().to_dict()}))  # fmt: skip
+                                      "teacher": FuzzyLevyTaxis().to_dict(), "judged": True}))  # fmt: skip
     stage = Stage(folder, settings, ["unit.json"])
     if stage.done:
         return json.loads((folder / "unit.json").read_text())
@@ -113,16 +117,19 @@ def run_unit(out: str, cfg: MultiConfig, ddpg: DDPGConfig, n: int, k: int, seed:
             for i, trained in enumerate(trainer.actors):
                 trained.save(folder / "actors" / f"{method_file(method)}_{i}.pt")
             policies[method] = ActorController(trainer.actors if len(trainer.actors) > 1 else trainer.actors[0])
-    results, raw = evaluate(policies, test_env, cfg.test_trials, seed * cfg.test_trials, progress=False)
-    unit = {"metrics": results, "outcomes": {m: t.success.astype(int).tolist() for m, t in raw.items()},
-            "teacher_pairs": int(len(pairs["step"])), "seconds": time.perf_counter() - began}  # fmt: skip
+    columns = odour_columns(test_env)
+    everything = {**policies, **{masked(m): OdourBlind(c, columns) for m, c in policies.items()}}
+    results, raw = evaluate(everything, test_env, cfg.test_trials, seed * cfg.test_trials, progress=False)
+    shares = {m: odour_share(raw[m].success, raw[masked(m)].success) for m in policies}
+    blind = {m: results[m]["success_rate"] for m in policies if m in BLIND} | {masked(m): s["masked_success"]
+                                                                               for m, s in shares.items()}  # fmt: skip
+    unit = {"metrics": {m: results[m] for m in policies},
+            "outcomes": {m: raw[m].success.astype(int).tolist() for m in policies}, "odour_share": shares,
+            "blind_ceiling": ceiling(blind), "teacher_pairs": int(len(pairs["step"])),
+            "seconds": time.perf_counter() - began}  # fmt: skip
     write_json(folder / "unit.json", unit)
     stage.finish()
     return json.loads((folder / "unit.json").read_text())  # the same plain data a cached unit gives
-
-
-def method_file(method: str) -> str:
-    return "".join(c if c.isalnum() else "_" for c in method).strip("_")
 
 
 def load_policy(folder: Path, method: str):
@@ -137,25 +144,9 @@ def load_policy(folder: Path, method: str):
 def run_units(out: str | Path, cfg: MultiConfig, ddpg: DDPGConfig, log=print) -> dict[tuple[int, int, int], dict]:
     """Every unit of the grid, in turn or on Ray; returns {(N, K, seed): unit}."""
     units = [(n, k, s) for n in cfg.robots for k in cfg.sources for s in range(cfg.seeds)]
-    if cfg.backend == "sequential":
-        from tqdm.auto import tqdm
-
-        return {u: run_unit(str(out), cfg, ddpg, *u) for u in tqdm(units, desc="units", disable=None)}
-    try:
-        import ray
-    except ImportError:
-        raise ValueError("backend = 'ray' needs the ray extra: pip install 'odor-marl[ray]'") from None
-    ray.init(address=cfg.address, ignore_reinit_error=True, include_dashboard=False, log_to_driver=False)
-    remote = ray.remote(num_cpus=1)(run_unit)
-    futures = {remote.remote(str(out), cfg, ddpg, *u): u for u in units}
-    done = {}
-    pending = list(futures)
-    while pending:
-        ready, pending = ray.wait(pending, num_returns=1)
-        done[futures[ready[0]]] = ray.get(ready[0])
-        log(f"unit N={futures[ready[0]][0]}, K={futures[ready[0]][1]}, seed {futures[ready[0]][2]}: done "
-            f"({len(done)}/{len(units)})")  # fmt: skip
-    return {u: done[u] for u in units}
+    done = units_.run_units(run_unit, [(str(out), cfg, ddpg, *u) for u in units], cfg.backend, cfg.address,
+                            label=lambda a: f"unit N={a[3]}, K={a[4]}, seed {a[5]}", log=log)  # fmt: skip
+    return {u: done[(str(out), cfg, ddpg, *u)] for u in units}
 
 
 def default_tree() -> Tree:

@@ -28,7 +28,7 @@ _PICK = {"success": lambda m: m["success_rate"], "sources_found": lambda m: m["s
 
 def summarise_multi(units: dict[tuple[int, int, int], dict], cfg) -> dict:
     """{"cells": {"N{n}_K{k}": {method: {figure: over_seeds, "pooled": {...}}}}, "config": ...}."""
-    cells, cost = {}, {}
+    cells, cost, ceilings = {}, {}, {}
     for n in cfg.robots:
         for k in cfg.sources:
             seeds = [units[(n, k, s)] for s in range(cfg.seeds)]
@@ -38,12 +38,16 @@ def summarise_multi(units: dict[tuple[int, int, int], dict], cfg) -> dict:
                 pooled = np.concatenate([u["outcomes"][method] for u in seeds])
                 row[method]["pooled"] = {"successes": int(pooled.sum()), "trials": int(pooled.size),
                                          "ci": list(wilson_interval(int(pooled.sum()), int(pooled.size)))}  # fmt: skip
+                if "odour_share" in seeds[0]:
+                    row[method]["odour_share"] = over_seeds([u["odour_share"][method]["odour_share"] for u in seeds])
             cells[f"N{n}_K{k}"] = row
+            if "blind_ceiling" in seeds[0]:
+                ceilings[f"N{n}_K{k}"] = over_seeds([u["blind_ceiling"]["success"] for u in seeds])
             seconds = [u["seconds"] for u in seeds if "seconds" in u]
             if seconds:
                 cost[f"N{n}_K{k}"] = float(np.mean(seconds))
     return {"cells": cells, "robots": list(cfg.robots), "sources": list(cfg.sources), "seeds": cfg.seeds,
-            "unit_seconds": cost}  # fmt: skip
+            "unit_seconds": cost, "blind_ceilings": ceilings}  # fmt: skip
 
 
 def _cell(c: dict, pct: bool) -> str:
@@ -79,6 +83,18 @@ def markdown(summary: dict, cfg, reproduction: dict | None = None) -> str:
                 cells = [summary["cells"][f"N{n}_K{k}"][method][figure] for n in summary["robots"]]
                 pct = figure in ("success", "sources_found", "robot_success")
                 lines.append(f"| {method} | " + " | ".join(_cell(c, pct) for c in cells) + " |")
+            lines.append("")
+    if summary.get("blind_ceilings"):
+        for k in summary["sources"]:
+            lines.append(f"## Odour share (points: success minus the same method with its readings masked), K = {k}\n")
+            lines.append("| method | " + " | ".join(f"N = {n}" for n in summary["robots"]) + " |")
+            lines.append("|---|" + "---|" * len(summary["robots"]))
+            for method in summary["cells"][f"N{summary['robots'][0]}_K{k}"]:
+                cells = [summary["cells"][f"N{n}_K{k}"][method]["odour_share"] for n in summary["robots"]]
+                lines.append(f"| {method} | " + " | ".join(_cell(c, True) for c in cells) + " |")
+            ceilings = [summary["blind_ceilings"][f"N{n}_K{k}"] for n in summary["robots"]]
+            lines.append("| **blind ceiling** (Straight, Upwind, every masked method) | "
+                         + " | ".join(_cell(c, True) for c in ceilings) + " |")  # fmt: skip
             lines.append("")
     if summary.get("unit_seconds"):
         lines.append("## Cost: wall seconds per unit (one cell and seed, every method), mean over seeds\n")

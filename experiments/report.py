@@ -22,6 +22,9 @@ NULLS = ("Upwind", "Straight")
 _METRICS = {"success": lambda m: m["success_rate"], "steps": lambda m: m["steps"]["median"],
             "overhead": lambda m: m["distance_overhead"]["median"]}  # fmt: skip
 LEARNED = ("supervised only", "supervised + RL", "RL only")
+#: The models that read no odour: the null models and the constant actions the blind ceiling searches over;
+#: every "..., odour-blind" twin counts as blind too.
+BLIND_MODELS = ("upwind", "straight", "blind levy", "blind direct")
 
 
 def over_seeds(values: list[float]) -> dict:
@@ -122,7 +125,7 @@ def summarise(per_seed: dict[int, dict], tree: Tree, arms: dict[str, str]) -> tu
                              "over_seeds": paired_over_seeds(success[label], success[null])} for null in NULLS}
               for label in arms if label not in NULLS}  # fmt: skip
     odour = {}
-    for label in LEARNED:
+    for label in ("teacher", *LEARNED):
         blind = np.concatenate([per_seed[s]["outcomes"][f"{arms[label]}, odour-blind"] for s in seeds]).astype(bool)
         odour[label] = {"blind_success": float(blind.mean()), "mcnemar": mcnemar(pooled[label], blind)}
     first_rl = f"snapshot {min(t.snapshot_every, t.episodes)}"
@@ -130,8 +133,25 @@ def summarise(per_seed: dict[int, dict], tree: Tree, arms: dict[str, str]) -> tu
     found = observations(table, pooled, success, first_rl)
     curve = learning_curve(metrics, sorted(set(range(0, t.episodes + 1, t.snapshot_every)) | {t.episodes}))
     summary = {"table": table, "versus_nulls": versus, "odour_use": odour, "observations": found, "curve": curve,
-               "paired_vs_rl_only": paired_over_seeds(success["supervised + RL"], success["RL only"])}  # fmt: skip
+               "paired_vs_rl_only": paired_over_seeds(success["supervised + RL"], success["RL only"]),
+               "blind_ceiling": blind_ceiling(per_seed)}  # fmt: skip
     return summary, markdown(summary, tree, seeds)
+
+
+def blind_ceiling(per_seed: dict[int, dict]) -> dict:
+    """The odour-blind model with the best pooled success, among the blind models and every masked twin, with its
+    pooled Wilson interval and its success per seed; and the best of ``BLIND_MODELS`` alone (``named``)."""
+    seeds = sorted(per_seed)
+    names = [n for n in per_seed[seeds[0]]["outcomes"] if n in BLIND_MODELS or n.endswith(", odour-blind")]
+
+    def best(candidates: list[str]) -> dict:
+        pooled = {n: np.concatenate([per_seed[s]["outcomes"][n] for s in seeds]).astype(bool) for n in candidates}
+        top = max(candidates, key=lambda n: pooled[n].mean())
+        k, n = int(pooled[top].sum()), pooled[top].size
+        return {"model": top, "rate": k / n, "ci": list(wilson_interval(k, n)),
+                "per_seed": [float(np.mean(per_seed[s]["outcomes"][top])) for s in seeds]}  # fmt: skip
+
+    return {**best(names), "named": best([n for n in names if n in BLIND_MODELS])}
 
 
 def learning_curve(metrics: dict[int, dict], episodes: list[int]) -> dict:
@@ -174,7 +194,13 @@ def markdown(summary: dict, tree: Tree, seeds: list[int]) -> str:
                                          f"{100 * use['mcnemar']['difference']:+.1f}, p = "
                                          f"{_p(use['mcnemar']['success_p_value'])}")  # fmt: skip
         lines.append(f"| {label} | {cells[0]} | {cells[1]} | {blind} |")
-    lines += ["", "## The paper's observations", "", "| observation | measured | statistic | verdict |",
+    c = summary["blind_ceiling"]
+    lines += ["", f"**Blind ceiling**: {100 * c['rate']:.1f} % ({c['model']}; pooled Wilson 95 % CI "
+              f"{100 * c['ci'][0]:.1f}-{100 * c['ci'][1]:.1f} %), the best odour-blind policy on these trials among "
+              f"Straight, Upwind, the best constant Levy and direct actions (chosen on {r.ceiling_trials} calibration "
+              f"trials) and every model with its readings masked; among the first four: {100 * c['named']['rate']:.1f} "
+              f"% ({c['named']['model']}). A model uses odour when its difference without odour is > 0 at p < 0.05.",
+              "", "## The paper's observations", "", "| observation | measured | statistic | verdict |",
               "|---|---|---|---|"]  # fmt: skip
     for o in summary["observations"]:
         verdict = {True: "reproduced", False: "not reproduced", None: "not tested"}[o["reproduced"]]

@@ -24,6 +24,7 @@ import numpy as np
 
 from baselines import FuzzyLevyTaxis, Straight, Upwind
 from experiments.figures import plot_comparison, plot_diagnostics, plot_learning_curve, plot_trajectory
+from experiments.judging import blind_policies, cached_blind_search
 from experiments.report import summarise
 from experiments.settings import Tree, to_dict
 from experiments.training import load_history, run_training, save_supervised_run
@@ -41,11 +42,12 @@ from odor_marl.io import atomic_path, write_json
 from odor_marl.observations import feature_names, odour_columns
 from odor_marl.plume import FilamentPlume
 from odor_marl.plume.render import save_snapshot
-from odor_marl.seeds import CALIBRATION_FIRST, check_test_trials, first_trial
+from odor_marl.seeds import BENCHMARK_FIRST, CALIBRATION_FIRST, VALIDATION_FIRST, check_test_trials, first_trial
 
 WORLDS = ("paper", "paper_calibrated")
 #: What the evaluation stage tests besides the snapshots (part of its cache key): a change reruns it.
-EVALUATED = ["teacher", "upwind", "straight", "RL only", "odour-blind: snapshot 0, final, RL only"]
+EVALUATED = ["teacher", "upwind", "straight", "blind levy", "blind direct", "RL only",
+             "odour-blind: teacher, snapshot 0, final, RL only"]  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -59,12 +61,14 @@ class ReproduceConfig:
     teacher_trials: int = 50
     test_trials: int = 200
     trials: str = "test"  # or "validation": trials kept apart for choosing among variants (odor_marl.seeds)
+    ceiling_trials: int = 200  # calibration trials on which the blind ceiling's constant policies are chosen
 
     def __post_init__(self) -> None:
         check_choice("world", self.world, WORLDS)
         check_choice("trials", self.trials, ("test", "validation"))
         check_int("teacher_trials", self.teacher_trials, 1, 10**4)
         check_int("test_trials", self.test_trials, 1, CALIBRATION_FIRST)
+        check_int("ceiling_trials", self.ceiling_trials, 1, VALIDATION_FIRST - BENCHMARK_FIRST)
         make_config(self.test_env_name)  # an unknown preset is refused here
 
     @property
@@ -175,12 +179,15 @@ def _evaluation(out: Path, base: dict, tree: Tree, train_env: SearchConfig, test
     stage = Stage(folder, settings, ["metrics.json", "outcomes.json"])
     if stage.done:
         return
-    policies = {"teacher": FuzzyLevyTaxis(), "upwind": Upwind(), "straight": Straight()}
+    # The blind ceiling's constant policies, chosen once per test env on its calibration trials (all seeds).
+    blind = blind_policies(cached_blind_search(out.parent / "blind_search.json", test_env, r.ceiling_trials))
+    policies = {"teacher": FuzzyLevyTaxis(), "upwind": Upwind(), "straight": Straight(),
+                "blind levy": blind["blind levy"], "blind direct": blind["blind direct"]}  # fmt: skip
     for ep in snapshot_episodes(t):
         policies[f"snapshot {ep}"] = ActorController(MCOTSK.load(out / "supervised_rl" / "snapshots" /
                                                                 f"actor_ep{ep:04d}.pt"))  # fmt: skip
     policies["RL only"] = ActorController(MCOTSK.load(out / "rl_only" / "snapshots" / f"actor_ep{t.episodes:04d}.pt"))
-    for name in ("snapshot 0", f"snapshot {t.episodes}", "RL only"):  # the same actors with odour masked
+    for name in ("teacher", "snapshot 0", f"snapshot {t.episodes}", "RL only"):  # the same with odour masked
         policies[f"{name}, odour-blind"] = OdourBlind(policies[name], odour_columns(test_env))
     plume = record_plume(test_env, r.test_trials, test_seed)
     results, raw = evaluate(policies, test_env, r.test_trials, test_seed, False, record=True, plume=plume)

@@ -13,11 +13,10 @@ from collections.abc import Callable
 import numpy as np
 
 from baselines.fuzzy_levy_taxis import CHANGE_SETS, READING_SET_NAMES, FuzzyLevyTaxis
-from experiments.cells import BATCH
 from odor_marl.actions import LEVY_BOUNDS
 from odor_marl.config import SearchConfig
 from odor_marl.controllers import Controller
-from odor_marl.evaluation import record_plume, run_trials
+from odor_marl.evaluation import record_batches, run_trials
 
 
 class Scorer:
@@ -25,8 +24,7 @@ class Scorer:
 
     def __init__(self, config: SearchConfig, trials: int, first_seed: int) -> None:
         self.config = config
-        self.parts = [(s, record_plume(config, min(BATCH, first_seed + trials - s), s))
-                      for s in range(first_seed, first_seed + trials, BATCH)]  # fmt: skip
+        self.parts = list(record_batches(config, trials, first_seed))
 
     def __call__(self, controller: Controller, config: SearchConfig | None = None) -> float:
         """``config``: another config with the same plume (e.g. another sensor threshold); default the recorded one."""

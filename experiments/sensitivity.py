@@ -75,8 +75,10 @@ def sensitivity(out: str | Path, cfg: SensitivityConfig, progress: bool = True) 
     policies = {"teacher": FuzzyLevyTaxis(), "upwind": Upwind(), "straight": Straight(), "surge_cast": SurgeCast(),
                 "clone": ActorController(clone)}  # fmt: skip
     done = run_cells(out / "cells.json", asdict(cfg), cells(cfg), policies, cfg.trials, cfg.first_trial, progress)
-    rows = [{"cell": label, "wind_dir_std_deg": c["wind_dir_std_deg"],
-             **{p: c["policies"][p]["success_rate"] for p in policies}} for label, c in done.items()]  # fmt: skip
+    rows = [{"cell": label, "wind_dir_std_deg": c["wind_dir_std_deg"], "blind_ceiling": c["blind_ceiling"],
+             **{p: c["policies"][p]["success_rate"] for p in policies},
+             "odour_share": {p: {k: c["policies"][p][k] for k in ("odour_share", "odour_share_p", "uses_odour")}
+                             for p in policies}} for label, c in done.items()]  # fmt: skip
     result = {"config": asdict(cfg), "rows": rows}
     write_json(out / "sensitivity.json", result)
     from experiments.figures import plot_sensitivity
@@ -86,10 +88,18 @@ def sensitivity(out: str | Path, cfg: SensitivityConfig, progress: bool = True) 
 
 
 def table(rows: list[dict], policies: list[str]) -> str:
-    """The map as a Markdown table."""
-    lines = ["| cell | wind direction std (deg) | " + " | ".join(policies) + " |",
-             "|---|---|" + "---|" * len(policies)]  # fmt: skip
+    """The map as a Markdown table: success per policy, its odour share in points (* = uses odour: > 0 at
+    p < 0.05) where it reads odour, and the cell's blind ceiling."""
+    lines = ["| cell | wind direction std (deg) | " + " | ".join(policies) + " | blind ceiling |",
+             "|---|---|" + "---|" * (len(policies) + 1)]  # fmt: skip
+
+    def cell(r: dict, p: str) -> str:
+        s = r["odour_share"][p]
+        share = "" if p in ("upwind", "straight") else f" ({100 * s['odour_share']:+.0f}{'*' * s['uses_odour']})"
+        return f"{100 * r[p]:.1f} %{share}"
+
     for r in rows:
-        lines.append(f"| {r['cell']} | {r['wind_dir_std_deg']:.1f} | "
-                     + " | ".join(f"{100 * r[p]:.1f} %" for p in policies) + " |")  # fmt: skip
+        top = r["blind_ceiling"]
+        lines.append(f"| {r['cell']} | {r['wind_dir_std_deg']:.1f} | " + " | ".join(cell(r, p) for p in policies)
+                     + f" | {100 * top['success']:.1f} % ({top['policy']}) |")  # fmt: skip
     return "\n".join(lines)

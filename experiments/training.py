@@ -50,6 +50,11 @@ def initial_actor(path: str | Path | None, config: MCOTSKConfig | None = None) -
     return actor
 
 
+def method_file(method: str) -> str:
+    """A method's name as a file name: ``"bc + ddpg (warm-up)"`` -> ``"bc___ddpg__warm_up"``."""
+    return "".join(c if c.isalnum() else "_" for c in method).strip("_")
+
+
 def snapshot_name(episode: int, robot: int, n_actors: int) -> str:
     """``actor_ep0020.pt`` for a shared actor, ``actor_ep0020_robot1.pt`` for one of several."""
     return f"actor_ep{episode:04d}.pt" if n_actors == 1 else f"actor_ep{episode:04d}_robot{robot}.pt"

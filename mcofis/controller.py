@@ -12,13 +12,12 @@ from odor_marl.controllers import Sensed
 class ActorController:
     """Feeds each robot's observation (the paper's [C_t, dC_t] by default) to its actor, exactly as the
     trainer does: one actor shared by every robot, or a list with one per robot (robot i uses actor i);
-    ``levy`` action model."""
-
-    action_model = "levy"
+    the action model is the actors' (``MCOTSKConfig.action_model``, the paper's "levy" by default)."""
 
     def __init__(self, actor: MCOTSK | list[MCOTSK]) -> None:
         self.actors = [a.eval() for a in (actor if isinstance(actor, list) else [actor])]
         self.actor = self.actors[0]
+        self.action_model = self.actor.config.action_model
 
     def reset(self, batch_size: int, n_robots: int) -> None:
         if len(self.actors) not in (1, n_robots):

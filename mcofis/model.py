@@ -37,7 +37,8 @@ ACTOR_FILE, ACTOR_VERSION = "odor-marl MCOTSK actor", 1
 
 @dataclass(frozen=True)
 class MCOTSKConfig:
-    """Shape and options of an MCOTSK. ``output_bounds``: physical (low, high) per output, in order."""
+    """Shape and options of an MCOTSK. ``output_bounds``: physical (low, high) per output, in order;
+    ``action_model``: the env action model its outputs are for (the paper's "levy": mu, alpha, beta)."""
 
     n_inputs: int = 2
     n_rules: int = 10
@@ -50,6 +51,7 @@ class MCOTSKConfig:
     output_bounds: tuple[tuple[float, float], ...] = LEVY_BOUNDS
     output_names: tuple[str, ...] = LEVY_NAMES
     input_names: tuple[str, ...] = ("C_t", "dC_t")
+    action_model: str = "levy"
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "output_bounds", tuple(tuple(map(float, b)) for b in self.output_bounds))
@@ -61,6 +63,7 @@ class MCOTSKConfig:
         check_choice("consequent", self.consequent, ("mcotsk", "mimo"))
         check_choice("firing", self.firing, ("product", "htsk"))
         check_number("drop_rule", self.drop_rule, 0.0, 1.0, high_open=True)
+        check_choice("action_model", self.action_model, ("levy", "direct", "wind"))
         if len(self.output_bounds) != self.n_outputs or len(self.output_names) != self.n_outputs:
             raise ValueError(f"output_bounds and output_names need {self.n_outputs} entries (n_outputs)")
         if len(self.input_names) != self.n_inputs:

@@ -65,3 +65,43 @@ def format_rules(actor: MCOTSK) -> str:
         here = ", ".join(f"{p} {v:.2f}" for p, v in zip(cfg.output_names, act, strict=True))
         lines.append(f"R{row['rule']:<2d} IF {cond}\n     THEN {then}\n     (the model at this centre: {here})")
     return "\n".join(lines)
+
+
+#: What ``loss_response`` sweeps: the seconds since the plume was lost and the crosswind travel since then.
+LOSS_TIMES = (0.0, 1.0, 2.0, 4.0, 8.0, 16.0, 32.0)
+LOSS_TRAVEL = (-8.0, -4.0, -2.0, 0.0, 2.0, 4.0, 8.0)
+
+
+def loss_response(actor: MCOTSK, heading_sides: tuple[float, ...] = (1.0, -1.0)) -> str | None:
+    """What a memory actor (``wind`` action model, memory inputs) does once it has lost the plume: its heading
+    offset from upwind (degrees, + = left) and step (m) against the seconds since the last detection (rows)
+    and its crosswind travel since then (columns, m, + = left), no reading now, heading to the left (or the
+    right) of upwind. None for an actor without those inputs."""
+    cfg = actor.config
+    names = list(cfg.input_names)
+    if cfg.action_model != "wind" or not {"t_since", "travel_cross", "sin_rel"} <= set(names):
+        return None
+    lines = []
+    for side in heading_sides:
+        x = np.zeros((len(LOSS_TIMES), len(LOSS_TRAVEL), len(names)), np.float32)
+        x[..., names.index("t_since")] = np.array(LOSS_TIMES)[:, None]
+        x[..., names.index("travel_cross")] = np.array(LOSS_TRAVEL)[None, :]
+        x[..., names.index("sin_rel")] = side
+        if "cos_rel" in names:
+            x[..., names.index("cos_rel")] = np.sqrt(1 - side**2)
+        was_training = actor.training
+        actor.eval()
+        with torch.no_grad():
+            act = actor.physical(torch.from_numpy(x)).numpy()
+        actor.train(was_training)
+        where = "left" if side > 0 else "right"
+        lines.append(f"No reading, heading {abs(np.degrees(np.arcsin(side))):.0f} deg to the {where} of upwind: "
+                     "heading offset from upwind in deg (step in m) by seconds since the last detection (rows) and "
+                     "crosswind travel since then in m (columns, + = left)")  # fmt: skip
+        lines.append("| t since (s) | " + " | ".join(f"{d:+g} m" for d in LOSS_TRAVEL) + " |")
+        lines.append("|---" * (len(LOSS_TRAVEL) + 1) + "|")
+        for i, t in enumerate(LOSS_TIMES):
+            cells = [f"{np.degrees(act[i, j, 0]):+.0f} ({act[i, j, 1]:.2f})" for j in range(len(LOSS_TRAVEL))]
+            lines.append(f"| {t:g} | " + " | ".join(cells) + " |")
+        lines.append("")
+    return "\n".join(lines)

@@ -71,8 +71,9 @@ class Trainer:
                  config: TrainConfig | None = None, algorithm: str = "ddpg") -> None:  # fmt: skip
         self.ddpg, self.config = ddpg or DDPGConfig(), config or TrainConfig()
         cfg, n = self.config, search.n_robots
-        if search.action_model != "levy" or actor.config.n_outputs != search.action_size:
-            raise ValueError(f"the actor's {actor.config.n_outputs} outputs must match action_model "
+        if search.action_model != actor.config.action_model or actor.config.n_outputs != search.action_size:
+            raise ValueError(f"the actor's {actor.config.n_outputs} outputs for action_model "
+                             f"{actor.config.action_model!r} must match the env's action_model "
                              f"{search.action_model!r} ({search.action_size} numbers)")  # fmt: skip
         check_choice("algorithm", algorithm, ALGORITHMS)
         self.search, self.algorithm = search, algorithm

@@ -60,7 +60,8 @@ def levy_turn(alpha: np.ndarray, beta: np.ndarray, heading: np.ndarray, upwind: 
 def levy_step(mu: np.ndarray, rnd: np.ndarray, min_step: float, max_step: float) -> np.ndarray:
     """Step length M_l = L_min * rnd^(1 / (1 - mu)) (Eq. 12), a Pareto law with tail index mu - 1,
     capped at ``max_step`` (the authors cap it at 1 m per step)."""
-    return np.minimum(min_step * rnd ** (1.0 / (1.0 - mu)), max_step)
+    with np.errstate(over="ignore"):  # mu near 1 overflows to inf for small rnd, and inf is capped: no warning
+        return np.minimum(min_step * rnd ** (1.0 / (1.0 - mu)), max_step)
 
 
 def decode(
@@ -76,7 +77,7 @@ def decode(
         return new_heading, levy_step(mu, rnd[..., 1], config.levy_min_step, config.max_step)
     turn = actions[..., 0] * config.max_turn
     step = rescale(actions[..., 1], (0.0, config.max_step))
-    return wrap_angle(heading + turn), step
+    return wrap_angle((upwind if config.action_model == "wind" else heading) + turn), step
 
 
 def levy_action(mu: np.ndarray, alpha: np.ndarray, beta: np.ndarray,
@@ -88,6 +89,7 @@ def levy_action(mu: np.ndarray, alpha: np.ndarray, beta: np.ndarray,
 
 
 def direct_action(turn: np.ndarray, step: np.ndarray, max_turn: float = np.pi, max_step: float = 1.0) -> np.ndarray:
-    """(..., 2) direct actions for a turn (rad) and a step (m): the inverse of the ``direct`` decode."""
+    """(..., 2) direct actions for a turn (rad) and a step (m): the inverse of the ``direct`` decode; the
+    same numbers are ``wind`` actions for an offset (rad) from upwind and a step."""
     a = np.stack(np.broadcast_arrays(np.asarray(turn) / max_turn, 2 * np.asarray(step) / max_step - 1), axis=-1)
     return np.clip(a, -1.0, 1.0)

@@ -18,8 +18,9 @@ from odor_marl.checks import check_bool, check_choice, check_int, check_number
 from odor_marl.plume.config import PlumeConfig, steps
 from odor_marl.plume.factory import plume_class
 from odor_marl.seeds import TEST_OFFSET
+from odor_marl.tasks import benchmark_presets
 
-ACTION_MODELS = ("levy", "direct")
+ACTION_MODELS = ("levy", "direct", "wind")
 #: The robots' sensor drops each puff beyond 3 puff radii, as pompy's ConcentrationArrayGenerator
 #: (``kernel_rad_mult=3``) does, from whose arrays the authors' robots read. The exact Gaussian sum
 #: (``conc_cutoff=None``, pompy's point sampler) also carries tails down to 1e-300 that no sensor
@@ -34,8 +35,10 @@ def task_plume(**fields: Any) -> PlumeConfig:
 
 
 REWARDS = ("paper", "authors")
-#: Observation features and their widths; "neighbours" has 3 values per neighbour.
-FEATURES = ("concentration", "concentration_change", "wind", "heading", "position", "neighbours")
+#: Observation features (``odor_marl.observations``); "neighbours" has 3 values per neighbour. The last four
+#: carry the past (memory features) or the heading relative to the wind.
+FEATURES = ("concentration", "concentration_change", "wind", "heading", "position", "neighbours",
+            "since_detection", "travel", "trace", "upwind_heading")  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -43,20 +46,26 @@ class SearchConfig:
     """Robots, actions, observations and rewards. Lengths in m, angles in rad, times in s.
 
     Task: ``n_robots`` robots start uniformly in the box ``start_x`` x ``start_y`` with heading
-    ``start_heading`` (None: uniform); each step lasts ``step_duration`` s of plume time; a robot
-    succeeds within ``success_radius`` of a source, fails when it leaves the area, and is truncated after
-    ``max_steps`` steps. ``seed_offset`` is added to every episode seed (so ``paper_test`` draws plumes
-    and starts no training seed gives). With ``end_when_all_found`` the episode ends once every source
-    is found (each source can be found once; robots reaching it in the same step all get the reward).
+    ``start_heading`` (None: uniform), reflected across y = 0 with probability 1/2 if ``start_mirror``
+    (a box on one side of the plume's axis becomes a start on either side); each step lasts
+    ``step_duration`` s of plume time; a robot succeeds within ``success_radius`` of a source, fails when
+    it leaves the area, and is truncated after ``max_steps`` steps. ``seed_offset`` is added to every
+    episode seed (so ``paper_test`` draws plumes and starts no training seed gives). With
+    ``end_when_all_found`` the episode ends once every source is found (each source can be found once;
+    robots reaching it in the same step all get the reward).
 
     Action models (actions are Box(-1, 1), clipped): ``levy`` (the paper, Eqs. 11-13): 3 numbers
     rescaled linearly to mu in ``mu_bounds``, alpha in ``alpha_bounds``, beta in ``beta_bounds``; step
     M_l = ``levy_min_step`` * rnd^(1 / (1 - mu)) capped at ``max_step``. ``direct``: 2 numbers, the
-    turn in [-max_turn, max_turn] and the step in [0, max_step].
+    turn in [-max_turn, max_turn] and the step in [0, max_step]. ``wind`` (ours): 2 numbers, the new
+    heading as an offset in [-max_turn, max_turn] from the local upwind direction (0: upwind, +-pi/2:
+    across the wind) and the step in [0, max_step], so surging and casting are constant actions.
 
     Observations: the features named in ``observations`` (see ``FEATURES``), concatenated; readings
     are clipped to [0, reading_max], wind to +-wind_max; ``n_neighbours`` nearest other robots for the
-    "neighbours" feature.
+    "neighbours" feature. Memory features (``odor_marl.observations``): a detection is a reading above
+    ``memory_threshold``; the time since the last one (or the start) is capped at ``memory_horizon`` s;
+    the trace of readings decays with time constant ``trace_tau`` s.
 
     Reward (Eq. 14): ``success_reward`` at a source, ``boundary_penalty`` on leaving the area, else
     ``step_penalty`` + C / ``reward_c0`` * cos(theta_u - theta_a) ("paper"), or with the step length as
@@ -73,6 +82,7 @@ class SearchConfig:
     start_x: tuple[float, float] = (23.0, 27.0)
     start_y: tuple[float, float] = (-2.0, 2.0)
     start_heading: float | None = math.pi
+    start_mirror: bool = False
     seed_offset: int = 0
     max_steps: int = 60
     step_duration: float = 1.0
@@ -87,6 +97,9 @@ class SearchConfig:
     max_turn: float = math.pi
     observations: tuple[str, ...] = ("concentration", "concentration_change")
     n_neighbours: int = 0
+    memory_threshold: float = 0.1
+    memory_horizon: float = 60.0
+    trace_tau: float = 5.0
     reading_max: float = 1e4
     wind_max: float = 50.0
     reward: str = "paper"
@@ -123,14 +136,19 @@ class SearchConfig:
         check_number("step_duration", self.step_duration, p.puff_dt, 3600.0)
         steps("step_duration", self.step_duration, "puff_dt", p.puff_dt)
         check_number("success_radius", self.success_radius, 0.0, low_open=True)
+        check_bool("start_mirror", self.start_mirror)
+        if self.start_mirror:
+            _check_interval("start_y (mirrored)", (-self.start_y[1], -self.start_y[0]), p.y_min, p.y_max)
+        boxes = [self.start_y, (-self.start_y[1], -self.start_y[0])] if self.start_mirror else [self.start_y]
         for k, (sx, sy) in enumerate(p.sources):
-            gap = math.hypot(max(self.start_x[0] - sx, 0.0, sx - self.start_x[1]),
-                             max(self.start_y[0] - sy, 0.0, sy - self.start_y[1]))  # fmt: skip
-            if gap <= self.success_radius:
-                raise ValueError(
-                    f"start box start_x={self.start_x}, start_y={self.start_y} comes within success_radius="
-                    f"{self.success_radius} of source {k} at {(sx, sy)}: robots could start at the source"
-                )
+            for box in boxes:
+                gap = math.hypot(max(self.start_x[0] - sx, 0.0, sx - self.start_x[1]),
+                                 max(box[0] - sy, 0.0, sy - box[1]))  # fmt: skip
+                if gap <= self.success_radius:
+                    raise ValueError(
+                        f"start box start_x={self.start_x}, start_y={box} comes within success_radius="
+                        f"{self.success_radius} of source {k} at {(sx, sy)}: robots could start at the source"
+                    )
         check_choice("action_model", self.action_model, ACTION_MODELS)
         _check_interval("mu_bounds", self.mu_bounds, 1.0, 100.0, open_low=True)
         _check_interval("alpha_bounds", self.alpha_bounds, 0.0, 1.0)
@@ -148,6 +166,9 @@ class SearchConfig:
         check_int("n_neighbours", self.n_neighbours, 0, self.n_robots - 1)
         if ("neighbours" in self.observations) != (self.n_neighbours > 0):
             raise ValueError("the 'neighbours' observation needs n_neighbours >= 1, and n_neighbours needs it")
+        check_number("memory_threshold", self.memory_threshold, 0.0, 1e12)
+        check_number("memory_horizon", self.memory_horizon, self.step_duration, 1e7)
+        check_number("trace_tau", self.trace_tau, 0.0, 1e7, low_open=True)
         check_number("reading_max", self.reading_max, 0.0, 1e12, low_open=True)
         check_number("wind_max", self.wind_max, 0.0, 1e3, low_open=True)
         check_choice("reward", self.reward, REWARDS)
@@ -223,6 +244,8 @@ PRESETS: dict[str, dict[str, Any]] = {
         "max_steps": 150,
     },
 }
+
+PRESETS.update(benchmark_presets())  # the benchmark's tasks (odor_marl.tasks), search_*_v0 and their tests
 
 _SEARCH_FIELDS = {f.name for f in fields(SearchConfig)}
 _PLUME_FIELDS = {f.name for f in fields(PlumeConfig) if f.init}

@@ -27,7 +27,7 @@ import numpy as np
 
 from odor_marl.actions import decode, rescale, upwind_direction
 from odor_marl.config import SearchConfig
-from odor_marl.observations import feature_bounds, observe
+from odor_marl.observations import feature_bounds, memory_start, memory_update, observe
 from odor_marl.plume import PlumeModel, make_plume
 from odor_marl.plume.filament import world_seeds
 from odor_marl.plume.rng import normal, stream_keys, uniform
@@ -62,6 +62,7 @@ class SearchCore:
         self.n_robots = config.n_robots
         self.sources = np.asarray(self.plume.source_positions, dtype=float)  # (K, 2)
         self.obs_bounds = feature_bounds(config)
+        self.memory = bool({"since_detection", "travel", "trace"} & set(config.observations))  # kept only if observed
         self.obs_size = self.obs_bounds[0].size
         self.t = np.zeros(batch_size, dtype=np.int64)  # (B,) steps since each world's reset
 
@@ -111,6 +112,8 @@ class SearchCore:
         self.found_by = np.full((b, k), -1, dtype=np.int64)  # which robot found a source
         self.found_step = np.full((b, k), -1, dtype=np.int64)  # at which step
         self.reading, self.prev_reading, self.wind = np.zeros((b, n)), np.zeros((b, n)), np.zeros((b, n, 2))
+        self.since, self.trace = np.zeros((b, n)), np.zeros((b, n))  # memory features (odor_marl.observations)
+        self.travel, self.travel_start = np.zeros((b, n, 2)), np.zeros((b, n, 2))
         self.obs = np.zeros((b, n, self.obs_size), dtype=np.float32)
 
     def _start_robots(self, rows: np.ndarray) -> None:
@@ -118,6 +121,9 @@ class SearchCore:
         cfg, n = self.config, self.n_robots
         u = uniform(self._keys[rows, _START, None], np.arange(3 * n, dtype=np.uint64)).reshape(len(rows), n, 3)
         pos = np.stack([rescale(2 * u[..., 0] - 1, cfg.start_x), rescale(2 * u[..., 1] - 1, cfg.start_y)], -1)
+        if cfg.start_mirror:  # a fourth number per robot (drawn only here, so other tasks' starts are unchanged)
+            flip = uniform(self._keys[rows, _START, None], 3 * n + np.arange(n, dtype=np.uint64)) < 0.5
+            pos[..., 1] = np.where(flip, -pos[..., 1], pos[..., 1])
         heading = 2 * np.pi * u[..., 2] - np.pi if cfg.start_heading is None else float(cfg.start_heading)
         self.pos[rows], self.heading[rows], self.path[rows], self.steps[rows] = pos, heading, 0.0, 0
         self.status[rows], self.found_source[rows] = RUNNING, -1
@@ -126,6 +132,8 @@ class SearchCore:
         reading = self._sense()
         self.reading[rows], self.prev_reading[rows] = reading[rows], reading[rows]
         self.wind[rows] = self.plume.wind_at(self.pos)[rows]
+        if self.memory:
+            memory_start(self, rows)
         self.obs[rows] = observe(self)[rows]
 
     @property
@@ -154,7 +162,8 @@ class SearchCore:
         heading, length = decode(actions, self.heading, upwind, rnd, cfg)
         length = np.where(act, length, 0.0)
         self.heading = np.where(act, heading, self.heading)
-        self.pos = self.pos + length[..., None] * np.stack([np.cos(self.heading), np.sin(self.heading)], -1)
+        moved = length[..., None] * np.stack([np.cos(self.heading), np.sin(self.heading)], -1)
+        self.pos = self.pos + moved
         self.path += length
         self.steps += act
         self.plume.advance(cfg.step_duration)
@@ -164,6 +173,8 @@ class SearchCore:
         self.prev_reading = np.where(act, self.reading, self.prev_reading)
         self.reading = np.where(act, reading, self.reading)
         self.wind = np.where(act[..., None], self.plume.wind_at(self.pos), self.wind)
+        if self.memory:
+            memory_update(self, moved, upwind, act)
 
         self._check_finite()
         reached, outside = self._outcomes(act)
@@ -183,6 +194,10 @@ class SearchCore:
         truncated = finished & (self.status == TRUNCATED)
         self.obs = np.where(act[..., None], observe(self), self.obs)  # finished robots keep their last one
         return self.obs, reward, finished & ~truncated, truncated
+
+    def blind_observation(self) -> np.ndarray:
+        """(B, N, D) the observations a robot that has never smelled anything would have now (``observe``)."""
+        return observe(self, blind=True)
 
     def _robot_counters(self) -> np.ndarray:
         """(B, N) uint64 counters of this step's random numbers: t * N + robot, per world."""

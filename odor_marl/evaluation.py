@@ -17,6 +17,7 @@ its overhead is that of the robot that found it (for N = K = 1: the robot's own 
 from __future__ import annotations
 
 import csv
+from collections.abc import Iterator
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
@@ -31,6 +32,7 @@ from odor_marl.core import FOUND, STATUS, SearchCore
 from odor_marl.io import atomic_path, write_json
 from odor_marl.plume.protocol import PlumeModel
 from odor_marl.plume.recorded import RecordedPlume
+from odor_marl.plume.tiled import TiledPlume
 from odor_marl.rollout import rollout
 
 
@@ -47,10 +49,27 @@ class Trials:
     found_step: np.ndarray
     trajectory: np.ndarray | None  # (T + 1, B, N, 2) when recorded
 
+    @classmethod
+    def concat(cls, parts: list[Trials]) -> Trials:
+        """The trials of ``parts`` in order; trajectories are padded with each robot's last position."""
+        fields = ("seeds", "status", "steps", "path", "straight", "found_by", "found_step")
+        joined = {f: np.concatenate([getattr(p, f) for p in parts]) for f in fields}
+        trajectory = None
+        if all(p.trajectory is not None for p in parts):
+            length = max(len(p.trajectory) for p in parts)
+            trajectory = np.concatenate([np.concatenate([p.trajectory, np.repeat(p.trajectory[-1:], length - len(
+                p.trajectory), axis=0)]) for p in parts], axis=1)  # fmt: skip
+        return cls(**joined, trajectory=trajectory)
+
     @property
     def success(self) -> np.ndarray:
         """(B,) a trial succeeds when every source is found (N = K = 1: the robot reached the source)."""
         return (self.found_by >= 0).all(axis=1)
+
+    @property
+    def any_success(self) -> np.ndarray:
+        """(B,) at least one source was found."""
+        return (self.found_by >= 0).any(axis=1)
 
     @property
     def finder(self) -> np.ndarray:
@@ -72,6 +91,10 @@ class Trials:
         return np.where(self.success, ratio, np.nan)
 
 
+#: Trials per recorded plume when a study records many (~170 MB each at the paper's settings).
+RECORD_BATCH = 200
+
+
 def record_plume(config: SearchConfig, trials: int, seed: int = 0) -> RecordedPlume:
     """The plume realisations of trials seed, ..., seed + trials - 1, recorded at every robot step."""
     plume = RecordedPlume(config.plume, trials, config.max_steps, config.step_duration)
@@ -79,18 +102,30 @@ def record_plume(config: SearchConfig, trials: int, seed: int = 0) -> RecordedPl
     return plume
 
 
+def record_batches(config: SearchConfig, trials: int, first: int = 0) -> Iterator[tuple[int, RecordedPlume]]:
+    """(first trial, plume) of trials first, ..., first + trials - 1 recorded in batches of ``RECORD_BATCH``,
+    each recorded when it is reached (``list(...)`` keeps them all)."""
+    for s in range(first, first + trials, RECORD_BATCH):
+        yield s, record_plume(config, min(RECORD_BATCH, first + trials - s), s)
+
+
 def run_trials(
     controller: Controller, config: SearchConfig, trials: int, seed: int = 0, record: bool = False,
-    progress: bool = False, plume: PlumeModel | None = None,
+    progress: bool = False, plume: PlumeModel | None = None, copies: int = 1,
 ) -> Trials:  # fmt: skip
-    """All trials of one controller at once on a ``SearchCore`` of B = trials worlds.
+    """All trials of one controller at once on a ``SearchCore`` of B = copies x trials worlds.
 
     ``plume``: a plume model of these trials to use instead of a fresh one (e.g. ``record_plume``'s).
+    ``copies``: run every trial ``copies`` times in one batch (world c * trials + i plays trial i, over a
+    ``TiledPlume``), for a controller whose parameters differ per world (a search's candidates); the
+    result's arrays then have c * trials + i rows.
     """
     config = replace(config, action_model=controller.action_model)
-    core = SearchCore(config, batch_size=trials, plume=plume)
-    seeds = seed + np.arange(trials)
-    controller.reset(trials, config.n_robots)
+    if copies > 1:
+        plume = TiledPlume(record_plume(config, trials, seed) if plume is None else plume, copies)
+    core = SearchCore(config, batch_size=copies * trials, plume=plume)
+    seeds = np.tile(seed + np.arange(trials), copies)
+    controller.reset(copies * trials, config.n_robots)
     path = []
     bar = tqdm(total=config.max_steps, desc=type(controller).__name__, disable=None if progress else True, leave=False)
     for _ in rollout(core, controller.act, seeds):
@@ -187,14 +222,20 @@ def evaluate(
 ) -> tuple[dict[str, dict], dict[str, Trials]]:  # fmt: skip
     """Metrics and raw trials of every policy, all on trial seeds seed, ..., seed + trials - 1.
 
-    With ``reuse_plume`` the plume of the trials is simulated once and replayed for every policy
-    (identical results, one plume simulation instead of one per policy); pass ``plume`` (from
-    ``record_plume``) to supply that recording yourself. ``record`` keeps trajectories.
+    With ``reuse_plume`` the plume of the trials is simulated once, in batches of ``RECORD_BATCH`` trials,
+    and replayed for every policy (identical results, one plume simulation instead of one per policy);
+    pass ``plume`` (from ``record_plume``) to supply that recording yourself. ``record`` keeps trajectories.
     """
     config = make_config(config)
-    if plume is None and reuse_plume and config.plume.model in ("filament", "recorded"):
-        plume = record_plume(config, trials, seed)
-    raw = {name: run_trials(c, config, trials, seed, record, progress, plume) for name, c in policies.items()}
+    if plume is not None or not reuse_plume or config.plume.model not in ("filament", "recorded"):
+        batches = [(seed, trials, plume)]
+    else:
+        batches = ((s, p.batch_size, p) for s, p in record_batches(config, trials, seed))
+    parts: dict[str, list[Trials]] = {name: [] for name in policies}
+    for s, n, p in batches:
+        for name, c in policies.items():
+            parts[name].append(run_trials(c, config, n, s, record, progress, p))
+    raw = {name: t[0] if len(t) == 1 else Trials.concat(t) for name, t in parts.items()}
     return {name: metrics(t, config) for name, t in raw.items()}, raw
 
 

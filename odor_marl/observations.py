@@ -6,8 +6,18 @@
 ``heading``             (cos, sin) of the heading
 ``position``            (x, y) in the area
 ``neighbours``          per nearest other robot: its offset in the robot frame (m) and its reading
+``since_detection``     time since the robot's last detection (a reading above ``memory_threshold``) or,
+                        before its first, since its start (the start counts as the plume just lost), s,
+                        capped at ``memory_horizon``
+``travel``              its displacement since that moment, m, each step's move split along the upwind
+                        direction it read and across it (to its left)
+``trace``               a leaky trace of its readings, m_t = l m_{t-1} + (1 - l) C_t, l = exp(-dt / trace_tau)
+``upwind_heading``      (cos, sin) of its heading relative to the upwind direction (sin > 0: left of upwind)
 
-The paper's observation is the first two, in that order.
+The paper's observation is the first two, in that order. The three memory features are the robot's own
+state, kept by ``SearchCore`` (``memory_update``); with them a memoryless policy of the observation can
+surge on a detection and cast once the odour is lost. ``blind`` observations are what a robot that has
+never smelled anything would observe: readings 0, its clock and travel since the start, a trace of 0.
 """
 
 from __future__ import annotations
@@ -16,6 +26,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from odor_marl.actions import upwind_direction
 from odor_marl.config import SearchConfig
 
 if TYPE_CHECKING:
@@ -34,6 +45,10 @@ def feature_bounds(config: SearchConfig) -> tuple[np.ndarray, np.ndarray]:
         "heading": ([-1.0, -1.0], [1.0, 1.0]),
         "position": ([p.x_min, p.y_min], [p.x_max, p.y_max]),
         "neighbours": ([-span, -span, 0.0] * config.n_neighbours, [span, span, c] * config.n_neighbours),
+        "since_detection": ([0.0], [config.memory_horizon]),
+        "travel": ([-span, -span], [span, span]),
+        "trace": ([0.0], [c]),
+        "upwind_heading": ([-1.0, -1.0], [1.0, 1.0]),
     }
     low = np.concatenate([table[f][0] for f in config.observations]).astype(np.float32)
     high = np.concatenate([table[f][1] for f in config.observations]).astype(np.float32)
@@ -49,13 +64,22 @@ def feature_names(config: SearchConfig) -> tuple[str, ...]:
         "heading": ["cos_heading", "sin_heading"],
         "position": ["x", "y"],
         "neighbours": [f"neighbour{k}_{v}" for k in range(config.n_neighbours) for v in ("along", "left", "C")],
+        "since_detection": ["t_since"],
+        "travel": ["travel_up", "travel_cross"],
+        "trace": ["C_trace"],
+        "upwind_heading": ["cos_rel", "sin_rel"],
     }
     return tuple(name for f in config.observations for name in table[f])
 
 
+#: Components that come from odour readings (the neighbours' readings end in "_C").
+ODOUR_NAMES = ("C_t", "dC_t", "t_since", "travel_up", "travel_cross", "C_trace")
+
+
 def odour_columns(config: SearchConfig) -> list[int]:
-    """Indices of the observation's components that carry odour readings (C_t, dC_t, neighbours' C)."""
-    return [i for i, name in enumerate(feature_names(config)) if name in ("C_t", "dC_t") or name.endswith("_C")]
+    """Indices of the observation's components that come from odour readings (C_t, dC_t, the neighbours' C
+    and the memory features); ``blind`` observations replace them."""
+    return [i for i, name in enumerate(feature_names(config)) if name in ODOUR_NAMES or name.endswith("_C")]
 
 
 def to_robot_frame(vec: np.ndarray, heading: np.ndarray) -> np.ndarray:
@@ -64,15 +88,17 @@ def to_robot_frame(vec: np.ndarray, heading: np.ndarray) -> np.ndarray:
     return np.stack([c * vec[..., 0] + s * vec[..., 1], -s * vec[..., 0] + c * vec[..., 1]], axis=-1)
 
 
-def observe(core: SearchCore) -> np.ndarray:
-    """(B, N, D) float32 observations of every robot, clipped to the bounds."""
+def observe(core: SearchCore, blind: bool = False) -> np.ndarray:
+    """(B, N, D) float32 observations of every robot, clipped to the bounds; ``blind``: as a robot that has
+    never smelled anything would observe them."""
     cfg = core.config
+    reading = np.zeros_like(core.reading) if blind else core.reading
     parts = []
     for name in cfg.observations:
         if name == "concentration":
-            parts.append(core.reading[..., None])
+            parts.append(reading[..., None])
         elif name == "concentration_change":
-            parts.append((core.reading - core.prev_reading)[..., None])
+            parts.append((reading - (0.0 if blind else core.prev_reading))[..., None])
         elif name == "wind":
             parts.append(to_robot_frame(core.wind, core.heading))
         elif name == "heading":
@@ -80,12 +106,46 @@ def observe(core: SearchCore) -> np.ndarray:
         elif name == "position":
             parts.append(core.pos)
         elif name == "neighbours":
-            parts.append(_neighbours(core))
+            parts.append(_neighbours(core, reading))
+        elif name == "since_detection":
+            start = np.minimum(core.t[:, None] * cfg.step_duration, cfg.memory_horizon) + 0.0 * reading
+            parts.append((start if blind else core.since)[..., None])
+        elif name == "travel":
+            parts.append(core.travel_start if blind else core.travel)
+        elif name == "trace":
+            parts.append((0.0 * core.trace if blind else core.trace)[..., None])
+        elif name == "upwind_heading":
+            rel = core.heading - upwind_direction(core.wind)
+            parts.append(np.stack([np.cos(rel), np.sin(rel)], axis=-1))
     low, high = core.obs_bounds
     return np.clip(np.concatenate(parts, axis=-1), low, high).astype(np.float32)
 
 
-def _neighbours(core: SearchCore) -> np.ndarray:
+def memory_update(core: SearchCore, moved: np.ndarray, upwind: np.ndarray, acted: np.ndarray) -> None:
+    """Advance the memory features of the robots that ``acted`` (B, N) after a step: their move ``moved``
+    (B, N, 2) (world frame, m) split along and across the ``upwind`` direction (B, N) they read before it,
+    then the detection clock, the travel since the last detection and the trace from the new readings."""
+    cfg = core.config
+    u = np.stack([np.cos(upwind), np.sin(upwind)], -1)
+    split = np.stack([(moved * u).sum(-1), moved[..., 1] * u[..., 0] - moved[..., 0] * u[..., 1]], -1)
+    split = np.where(acted[..., None], split, 0.0)
+    detected = acted & (core.reading > cfg.memory_threshold)
+    core.travel_start = core.travel_start + split
+    core.travel = np.where(detected[..., None], 0.0, core.travel + split)
+    clock = np.minimum(core.since + cfg.step_duration, cfg.memory_horizon)
+    core.since = np.where(detected, 0.0, np.where(acted, clock, core.since))
+    decay = np.exp(-cfg.step_duration / cfg.trace_tau)
+    core.trace = np.where(acted, decay * core.trace + (1.0 - decay) * core.reading, core.trace)
+
+
+def memory_start(core: SearchCore, rows: np.ndarray) -> None:
+    """The memory features of robots starting in worlds ``rows``: the clock and travel at 0, the trace at the
+    first reading."""
+    core.since[rows], core.travel[rows], core.travel_start[rows] = 0.0, 0.0, 0.0
+    core.trace[rows] = core.reading[rows]
+
+
+def _neighbours(core: SearchCore, reading: np.ndarray) -> np.ndarray:
     """(B, N, 3k): the k nearest other robots' offsets (robot frame) and readings, nearest first."""
     k = core.config.n_neighbours
     offset = core.pos[:, None, :, :] - core.pos[:, :, None, :]  # (B, N, N, 2): from robot i to robot j
@@ -95,5 +155,5 @@ def _neighbours(core: SearchCore) -> np.ndarray:
     nearest = np.argsort(dist, axis=-1, kind="stable")[..., :k]  # (B, N, k)
     rel = np.take_along_axis(offset, nearest[..., None], axis=2)
     rel = to_robot_frame(rel, core.heading[..., None])
-    readings = np.take_along_axis(np.broadcast_to(core.reading[:, None, :], dist.shape), nearest, axis=2)
+    readings = np.take_along_axis(np.broadcast_to(reading[:, None, :], dist.shape), nearest, axis=2)
     return np.concatenate([rel, readings[..., None]], axis=-1).reshape(*core.heading.shape, 3 * k)

@@ -12,6 +12,8 @@ replayed training plume        s (a teacher-data realisation: training-side only
 test trials                    ``TEST_OFFSET`` + s * trials + i, below ``CALIBRATION_FIRST``    ``*_test`` presets
 calibration trials             ``TEST_OFFSET`` + ``CALIBRATION_FIRST`` + j                      calibrations
 validation trials, seed s      ``TEST_OFFSET`` + ``VALIDATION_FIRST`` + s * trials + i         ablation studies
+benchmark calibration         ``TEST_OFFSET`` + ``BENCHMARK_FIRST`` + j                        ``benchmark``
+plume-model estimates         ``MODEL_OFFSET`` + j (the infotaxis likelihood)                  ``likelihood``
 ============================  ==============================================================  ===================
 
 Validation trials let a study choose among variants without touching the test trials that the chosen
@@ -30,8 +32,13 @@ CALIBRATION_FIRST = 5_000
 WORLD_CALIBRATION_FIRST = 10_000
 #: The ceiling search's calibration trials start here (after the world's calibration trials).
 CEILING_FIRST = 20_000
+#: The benchmark's calibration trials (choosing tasks, tuning baselines, picking blind policies) start here.
+BENCHMARK_FIRST = 30_000
 #: Validation trials (for choosing among variants) start here, above every calibration trial.
 VALIDATION_FIRST = 100_000
+#: World seeds of the plume realisations that models of the plume are estimated from (the infotaxis
+#: detection likelihood): above every trial, below every training episode.
+MODEL_OFFSET = 500_000_000
 #: Training episodes live above this (far above every test and calibration trial).
 TRAINING_OFFSET = 10**9
 #: Room for this many training episodes per seed.

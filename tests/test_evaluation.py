@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import inspect
 import json
+import types
 
 import numpy as np
 import pytest
@@ -150,8 +151,9 @@ def test_teacher_data_pairs_match_the_teacher(tmp_path):
     path = save_pairs(tmp_path / "teacher", pairs, cfg)
     with np.load(path) as d:
         assert make_config(json.loads(str(d["config"]))) == cfg and d["state"].shape == (n, 2)
-    with pytest.raises(ValueError, match="levy controller"):
-        collect_pairs(SurgeCast(), cfg)
+    direct = collect_pairs(SurgeCast(), cfg, trials=3)  # any action model: its own actions and physical units
+    assert direct["action"].shape[1] == 2 and np.allclose(direct["params"][:, 0], direct["action"][:, 0] * np.pi)
+    assert np.allclose(direct["params"][:, 1], 1.0)  # surge-and-cast steps 1 m
 
 
 def test_evaluate_command_writes_results_and_figures(tmp_path, capsys):
@@ -159,17 +161,25 @@ def test_evaluate_command_writes_results_and_figures(tmp_path, capsys):
 
     from experiments.cli import main
 
-    args = ["evaluate", "--trials", "12", "--policies", "teacher", "levy_walk", "--out", str(tmp_path)]
+    args = ["evaluate", "--trials", "12", "--policies", "teacher", "levy_walk", "--out", str(tmp_path),
+            "--ceiling-trials", "6"]  # fmt: skip
     assert main(args) == 0
-    assert "teacher vs levy_walk: McNemar" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert "teacher vs levy_walk: McNemar" in out and "blind ceiling on these trials" in out
     import json
 
     saved = json.loads((tmp_path / "metrics.json").read_text())
-    assert set(saved["metrics"]) == {"teacher", "levy_walk"} and make_config(saved["config"]) == make_config(
-        "paper_test"
-    )
+    blind = {"straight", "upwind", "blind levy", "blind direct"}
+    assert set(saved["metrics"]) == {"teacher", "levy_walk", "teacher (odour masked)", "levy_walk (odour masked)",
+                                     *blind}  # fmt: skip
+    assert make_config(saved["config"]) == make_config("paper_test")
+    judging = json.loads((tmp_path / "judging.json").read_text())
+    assert set(judging["odour_share"]) == {"teacher", "levy_walk"} and judging["odour_share"]["levy_walk"][
+        "odour_share"] == 0.0  # the blind Levy walk's share is 0 exactly  # fmt: skip
+    assert judging["blind_ceiling"]["success"] >= max(saved["metrics"][b]["success_rate"] for b in blind)
     rows = (tmp_path / "trials.csv").read_text().splitlines()
-    assert len(rows) == 1 + 2 * 12
+    assert len(rows) == 1 + 8 * 12
+    assert main(["evaluate", "--trials", "12", "--seed", "30000", "--out", str(tmp_path)]) == 2  # overlaps calibration
     for name in ("fig5_comparison.png", "fig6_trajectory.png"):
         assert Image.open(tmp_path / name).size[0] > 400
     assert Image.open(tmp_path / "fig6_trajectory.gif").n_frames >= 2
@@ -254,10 +264,11 @@ def test_save_results_writes_the_documented_files_and_columns(tmp_path):
 
 def test_evaluate_records_one_plume_and_hands_every_argument_to_run_trials(monkeypatch):
     """evaluate() records the trials' plume once for the filament model (unless a plume is given or
-    reuse_plume is off; never for the gaussian one) and passes seed, record, progress and that plume to
-    run_trials for every policy; its defaults are the documented ones."""
+    reuse_plume is off; never for the gaussian one), in batches of RECORD_BATCH trials, and passes seed,
+    record, progress and that plume to run_trials for every policy; its defaults are the documented ones."""
     calls, recorded = [], []
-    monkeypatch.setattr(evaluation, "record_plume", lambda c, n, s: recorded.append((n, s)) or "recording")
+    recording = types.SimpleNamespace(batch_size=3)
+    monkeypatch.setattr(evaluation, "record_plume", lambda c, n, s: recorded.append((n, s)) or recording)
     monkeypatch.setattr(evaluation, "run_trials", lambda *a: calls.append(a) or "raw")
     monkeypatch.setattr(evaluation, "metrics", lambda t, c: t)
     controllers = {"p": "ctrl_p", "q": "ctrl_q"}
@@ -265,7 +276,7 @@ def test_evaluate_records_one_plume_and_hands_every_argument_to_run_trials(monke
         {"p": "raw", "q": "raw"}, {"p": "raw", "q": "raw"})  # fmt: skip
     assert recorded == [(3, 11)]
     assert [(c, cfg.max_steps, *rest) for c, cfg, *rest in calls] == [
-        ("ctrl_p", 60, 3, 11, True, False, "recording"), ("ctrl_q", 60, 3, 11, True, False, "recording")]  # fmt: skip
+        ("ctrl_p", 60, 3, 11, True, False, recording), ("ctrl_q", 60, 3, 11, True, False, recording)]  # fmt: skip
     calls.clear()
     evaluate({"p": "x"}, "paper", trials=2, plume="given")
     evaluate({"p": "x"}, "paper", trials=2, reuse_plume=False)
@@ -276,9 +287,30 @@ def test_evaluate_records_one_plume_and_hands_every_argument_to_run_trials(monke
                         "record": False, "plume": None}  # fmt: skip
     calls.clear()
     evaluate({"p": "x"})  # the defaults, as the function sees them
-    assert calls[0][1] == make_config("paper_test") and calls[0][2:] == (200, 0, False, True, "recording")
+    assert calls[0][1] == make_config("paper_test") and calls[0][2:] == (3, 0, False, True, recording)
+    assert recorded[-1] == (200, 0)
     evaluate({"p": "x"}, make_config("paper", plume={"model": "recorded"}), trials=2)
     assert recorded[-1] == (2, 0)
+    recorded.clear()
+    monkeypatch.setattr(evaluation, "metrics", lambda t, c: None)
+    monkeypatch.setattr(evaluation.Trials, "concat", classmethod(lambda cls, parts: parts))
+    _, raw = evaluate({"p": "x"}, "paper", trials=450, seed=7)
+    assert recorded == [(200, 7), (200, 207), (50, 407)] and len(raw["p"]) == 3
+
+
+def test_batched_evaluation_equals_one_batch(monkeypatch):
+    """Trials recorded and run in batches, then joined (Trials.concat, trajectories padded with the last
+    position), equal the same trials run as one batch."""
+    cfg = make_config("paper_test", max_steps=25)
+    policies = {"teacher": FuzzyLevyTaxis(), "surge_cast": SurgeCast()}
+    _, whole = evaluate(policies, cfg, trials=10, seed=3, progress=False, record=True)
+    monkeypatch.setattr(evaluation, "RECORD_BATCH", 4)
+    _, parts = evaluate(policies, cfg, trials=10, seed=3, progress=False, record=True)
+    for name in policies:
+        a, b = whole[name], parts[name]
+        for f in ("seeds", "status", "steps", "path", "straight", "found_by", "found_step"):
+            assert np.array_equal(getattr(a, f), getattr(b, f)), f
+        assert np.array_equal(a.trajectory, b.trajectory)
 
 
 def test_run_trials_uses_the_plume_it_is_given_and_keeps_paths_only_when_asked(monkeypatch):
@@ -313,4 +345,4 @@ def test_run_trials_uses_the_plume_it_is_given_and_keeps_paths_only_when_asked(m
                     {"total": 60, "desc": "Upwind", "disable": True, "leave": False},
                     {"total": 60, "desc": "Upwind", "disable": True, "leave": False}]  # fmt: skip
     defaults = {k: p.default for k, p in inspect.signature(run_trials).parameters.items() if p.default is not p.empty}
-    assert defaults == {"seed": 0, "record": False, "progress": False, "plume": None}
+    assert defaults == {"seed": 0, "record": False, "progress": False, "plume": None, "copies": 1}

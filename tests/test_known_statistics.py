@@ -183,8 +183,9 @@ def test_paired_over_seeds_is_a_paired_t_test():
 #: Successes out of 25 trials, per protocol seed (4 seeds), for every evaluated model.
 COUNTS = {"teacher": [20, 22, 21, 22], "snapshot 0": [21, 21, 22, 21], "snapshot 2": [15, 16, 14, 15],
           "snapshot 4": [24, 25, 24, 24], "RL only": [21, 22, 20, 22], "upwind": [10, 12, 11, 9],
-          "straight": [2, 3, 1, 2], "snapshot 0, odour-blind": [5, 5, 5, 5], "snapshot 4, odour-blind": [6, 6, 6, 6],
-          "RL only, odour-blind": [4, 4, 4, 4]}  # fmt: skip
+          "straight": [2, 3, 1, 2], "blind levy": [12, 13, 12, 11], "blind direct": [3, 3, 3, 3],
+          "teacher, odour-blind": [14, 12, 14, 14], "snapshot 0, odour-blind": [5, 5, 5, 5],
+          "snapshot 4, odour-blind": [6, 6, 6, 6], "RL only, odour-blind": [4, 4, 4, 4]}  # fmt: skip
 
 
 def _per_seed() -> dict[int, dict]:
@@ -231,6 +232,14 @@ def test_summarise_on_hand_made_seeds():
     assert paired["p_value"] == pytest.approx(stats.ttest_rel(final, rl_only).pvalue, rel=1e-9)
     assert summary["odour_use"]["supervised only"]["blind_success"] == pytest.approx(0.2)
     assert summary["odour_use"]["RL only"]["mcnemar"]["only_first_succeeded"] == 85 - 16
+    assert summary["odour_use"]["teacher"]["mcnemar"]["difference"] == pytest.approx((85 - 54) / 100)
+    # The blind ceiling: the masked teacher, 54 / 100 pooled, above every blind model (blind levy 48, upwind 42).
+    ceiling = summary["blind_ceiling"]
+    assert (ceiling["model"], ceiling["rate"]) == ("teacher, odour-blind", 0.54)
+    np.testing.assert_allclose(ceiling["ci"], wilson_interval(54, 100))
+    assert ceiling["per_seed"] == [0.56, 0.48, 0.56, 0.56]
+    assert (ceiling["named"]["model"], ceiling["named"]["rate"]) == ("blind levy", 0.48)
+    assert "**Blind ceiling**: 54.0 % (teacher, odour-blind" in report
 
     # teacher 0.767-0.907 meets 80-90; clone vs teacher: 2 and 2 discordant, +-3.9 points; the first RL snapshot
     # is 25 trials below the clone (p = 2^-24); final 97 % with 12 discordant pairs over the clone (p = 2^-11);

@@ -10,7 +10,8 @@ from experiments.reproduce import default_tree, reproduce
 from experiments.settings import apply
 from mcofis.trainer import Trainer
 
-TOY = apply(default_tree(), {"teacher_trials": 4, "episodes": 4, "snapshot_every": 2, "test_trials": 8})
+TOY = apply(default_tree(), {"teacher_trials": 4, "episodes": 4, "snapshot_every": 2, "test_trials": 8,
+                             "ceiling_trials": 4})
 
 
 def _quiet(*_):
@@ -41,11 +42,13 @@ def test_pipeline_writes_every_artefact_and_caches(tmp_path):
         ):
             assert (d / f).exists(), f
         models = json.loads((d / "evaluation" / "metrics.json").read_text())["metrics"]
-        assert list(models) == ["teacher", "upwind", "straight", "snapshot 0", "snapshot 2", "snapshot 4", "RL only",
+        assert list(models) == ["teacher", "upwind", "straight", "blind levy", "blind direct", "snapshot 0",
+                                "snapshot 2", "snapshot 4", "RL only", "teacher, odour-blind",
                                 "snapshot 0, odour-blind", "snapshot 4, odour-blind", "RL only, odour-blind"]
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert set(summary["table"]) == {"teacher", "supervised only", "supervised + RL", "RL only", "Upwind", "Straight"}
-    assert set(summary["odour_use"]) == {"supervised only", "supervised + RL", "RL only"}
+    assert set(summary["odour_use"]) == {"teacher", "supervised only", "supervised + RL", "RL only"}
+    assert summary["blind_ceiling"]["model"] in models and "**Blind ceiling**" in text
     assert (tmp_path / "fig_learning_curve.png").exists() and len(summary["curve"]["episodes"]) == 3
     stamp = {p: p.stat().st_mtime_ns for p in tmp_path.rglob("*.pt")}
     reproduce(tmp_path, seeds=2, tree=TOY, log=_quiet)  # everything cached: nothing is rewritten

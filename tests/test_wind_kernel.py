@@ -175,3 +175,31 @@ def test_batches_give_the_same_plume_on_any_thread_count_and_leave_torchs_thread
     assert torch.get_num_threads() == torch_threads
     for got, want in zip(*out.values(), strict=True):
         assert np.array_equal(got, want)
+
+
+@pytest.mark.parametrize("per_source", [False, True])
+def test_indexed_concentration_equals_the_full_scan_bit_for_bit(per_source: bool):
+    """The bucketed query (many points per world, a cut-off) sums the same puffs in the same slot order as
+    the scan: equal bits at points on puffs, beside them, between them, beyond the area, in an empty world."""
+    from odor_marl.config import make_config
+    from odor_marl.plume import puffs
+
+    cfg = make_config("search_two_sources_v0").plume
+    plume = FilamentPlume(cfg, 3)
+    plume.reset(seed=[0, 1, 2])
+    plume.advance(12.0)
+    plume.puffs.n_live[2] = 0  # an empty world
+    gen = np.random.default_rng(5)
+    q = 400
+    qx, qy = gen.uniform(-2.0, 42.0, (3, q)), gen.uniform(-12.0, 12.0, (3, q))
+    on = slice(0, 100)
+    qx[:, on] = plume.puffs.x[:, :100] + gen.normal(0.0, 0.1, (3, 100))
+    qy[:, on] = plume.puffs.y[:, :100] + gen.normal(0.0, 0.1, (3, 100))
+    scan, indexed = np.zeros((3, q, 2)), np.zeros((3, q, 2))
+    args = (plume.puffs.data, plume.puffs.n_live, qx, qy, cfg.puff_mol_amount, -0.5 * cfg.conc_cutoff**2, per_source)
+    puffs._concentration_compiled(*args, scan)
+    puffs._concentration_indexed(*args, indexed)
+    assert np.array_equal(scan, indexed) and (scan[:2, on] > 0).any(-1).mean() > 0.5 and not scan[2].any()
+    assert q >= puffs.INDEXED_QUERIES  # concentration_at takes this path for such a query
+    expected = scan if per_source else scan[..., 0]
+    assert np.array_equal(plume.concentration_at(np.stack([qx, qy], -1), per_source), expected)

@@ -25,6 +25,10 @@ from odor_marl.plume import compiled, rng
 from odor_marl.plume.config import PlumeConfig
 
 _TWO_PI_POW_1_5 = (2.0 * np.pi) ** 1.5
+#: From this many query points per world on, ``concentration_at`` with a cut-off sorts each world's puffs by
+#: x once and visits only those within reach of each query (a grid search's batched candidates, detection
+#: maps); below it a plain scan of every puff is cheaper.
+INDEXED_QUERIES = 8
 _VIEWS = ("x", "y", "z", "r_sq", "source")
 
 
@@ -148,8 +152,12 @@ class PuffSet:
         if compiled.USE_NUMBA:
             out = np.zeros((*qx.shape, k))
             cutoff = -np.inf if cfg.conc_cutoff is None else -0.5 * cfg.conc_cutoff**2
-            _concentration_compiled(self.data, self.n_live, np.asarray(qx, dtype=float), np.asarray(qy, dtype=float),
-                                    cfg.puff_mol_amount, cutoff, per_source, out)  # fmt: skip
+            # Many queries per world against a cut-off: look up the puffs near each query in x-sorted
+            # order instead of scanning them all (the same sums in the same slot order, bit-identical).
+            indexed = cfg.conc_cutoff is not None and qx.shape[-1] >= INDEXED_QUERIES
+            kernel = _concentration_indexed if indexed else _concentration_compiled
+            kernel(self.data, self.n_live, np.asarray(qx, dtype=float), np.asarray(qy, dtype=float),
+                   cfg.puff_mol_amount, cutoff, per_source, out)  # fmt: skip
             return out if per_source else out[..., 0]
         w = self.width
         if w == 0:
@@ -191,6 +199,69 @@ def _concentration_compiled(data: np.ndarray, n_live: np.ndarray, qx: np.ndarray
     for b in range(qx.shape[0]):
         for q in range(qx.shape[1]):
             for i in range(n_live[b]):
+                r_sq = data[3, b, i]
+                d_sq = (data[0, b, i] - qx[b, q]) ** 2 + (data[1, b, i] - qy[b, q]) ** 2
+                d_sq += data[2, b, i] ** 2
+                expo = d_sq / (-2.0 * r_sq)
+                if expo > cutoff:
+                    j = int(data[4, b, i]) if per_source else 0
+                    out[b, q, j] += amount / (_TWO_PI_POW_1_5 * r_sq**1.5) * np.exp(expo)
+
+
+@numba.njit(cache=True)
+def _concentration_indexed(data: np.ndarray, n_live: np.ndarray, qx: np.ndarray, qy: np.ndarray, amount: float,
+                           cutoff: float, per_source: bool, out: np.ndarray) -> None:  # fmt: skip
+    """``_concentration_compiled`` for a finite ``cutoff``, visiting only the puffs that can reach a query.
+
+    A puff adds something only where d^2 < c^2 r^2 (c^2 = -2 cutoff), so only puffs closer than
+    reach = c r_max in x and in y can (r_max the world's largest radius, widened by a rounding margin).
+    Each world's puffs are bucketed on a grid of cells ``reach`` wide (a counting sort, which keeps slot
+    order within a cell); a query visits the 3 x 3 cells around it, puts their puffs back in slot order
+    and sums them with the same expressions and the same test as the full scan: bit for bit its result.
+    """
+    c = np.sqrt(-2.0 * cutoff)
+    buf = np.empty(data.shape[2], dtype=np.int64)
+    for b in range(qx.shape[0]):
+        n = n_live[b]
+        if n == 0:
+            continue
+        px, py = data[0, b, :n], data[1, b, :n]
+        reach = c * np.sqrt(np.max(data[3, b, :n])) * (1.0 + 1e-9) + 1e-12
+        x0, y0 = np.min(px), np.min(py)
+        nx = int((np.max(px) - x0) / reach) + 1
+        ny = int((np.max(py) - y0) / reach) + 1
+        cell = np.empty(n, dtype=np.int64)
+        start = np.zeros(nx * ny + 1, dtype=np.int64)
+        for i in range(n):
+            cell[i] = min(int((px[i] - x0) / reach), nx - 1) * ny + min(int((py[i] - y0) / reach), ny - 1)
+            start[cell[i] + 1] += 1
+        for k in range(nx * ny):
+            start[k + 1] += start[k]
+        fill = start[:-1].copy()
+        slots = np.empty(n, dtype=np.int64)
+        for i in range(n):  # in slot order: each cell lists its puffs in slot order
+            slots[fill[cell[i]]] = i
+            fill[cell[i]] += 1
+        for q in range(qx.shape[1]):
+            fx, fy = (qx[b, q] - x0) / reach, (qy[b, q] - y0) / reach
+            if not (-1.0 <= fx < nx + 1.0 and -1.0 <= fy < ny + 1.0):
+                continue  # farther than reach from every puff
+            cx, cy = int(np.floor(fx)), int(np.floor(fy))
+            m = 0
+            for ix in range(max(cx - 1, 0), min(cx + 2, nx)):
+                for iy in range(max(cy - 1, 0), min(cy + 2, ny)):
+                    k = ix * ny + iy
+                    for t in range(start[k], start[k + 1]):
+                        buf[m] = slots[t]
+                        m += 1
+            for u in range(1, m):  # insertion sort: back to slot order (a handful of puffs)
+                v, w = buf[u], u - 1
+                while w >= 0 and buf[w] > v:
+                    buf[w + 1] = buf[w]
+                    w -= 1
+                buf[w + 1] = v
+            for t in range(m):
+                i = buf[t]
                 r_sq = data[3, b, i]
                 d_sq = (data[0, b, i] - qx[b, q]) ** 2 + (data[1, b, i] - qy[b, q]) ** 2
                 d_sq += data[2, b, i] ** 2

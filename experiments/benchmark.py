@@ -1,0 +1,203 @@
+"""``odor-marl benchmark``: every baseline on every task of the suite (``odor_marl.tasks``), judged against the
+task's blind ceiling.
+
+Per task (a *unit*, cached in ``out/tasks/NAME``), all on the task's test preset:
+
+1. **Calibration** (trials ``odor_marl.seeds.BENCHMARK_FIRST`` onwards, which no test uses): the blind
+   policies' grids, constant Levy (mu, alpha, beta) and direct (turn, step) actions, each candidate
+   scored on the same trials; surge-and-cast's parameters over ``experiments.tuning.SURGE_AXES``; and
+   infotaxis's detection threshold (plain and space-aware) among the thresholds of the task's stored
+   detection map. Each family keeps its best candidate.
+2. **Test** (trials 0, ..., test_trials - 1): Straight, Upwind, the best constant Levy and direct
+   policies (the **blind ceiling** is the best of these four on the test trials), the Fuzzy Levy Taxis
+   teacher, surge-and-cast (the fixed default and the tuned one), infotaxis and space-aware infotaxis,
+   cooperative (one shared belief) on the multi-robot tasks; each policy again with its odour readings
+   masked (``OdourBlind``): its **odour share** is its success minus the masked one's, with McNemar's
+   exact test on the paired trials. A policy *uses odour* when its share is > 0 at p < 0.05.
+3. **Rules**: a task meets the suite's rules when its blind ceiling is <= ``ceiling_max`` and its best
+   odour-using baseline >= ``odour_min`` (the paper's task is a reference row and meets neither by design).
+
+Every policy meets the same trials (common random numbers). Units run in turn or on Ray
+(``experiments.units``) and give the same results either way.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+
+from baselines import FuzzyLevyTaxis, SurgeCast
+from baselines.infotaxis import Infotaxis
+from experiments import tuning
+from experiments.judging import BLIND, blind_policies, ceiling, masked, odour_share, search_blind
+from experiments.reproduce import Stage
+from experiments.units import BACKENDS, run_units
+from odor_marl.checks import check_choice, check_int, check_number
+from odor_marl.config import SearchConfig, make_config
+from odor_marl.controllers import Controller, OdourBlind
+from odor_marl.evaluation import Trials, evaluate, record_batches, wilson_interval
+from odor_marl.io import write_json
+from odor_marl.likelihood import DetectionMap, stored_detection_map
+from odor_marl.observations import odour_columns
+from odor_marl.seeds import BENCHMARK_FIRST, CALIBRATION_FIRST, VALIDATION_FIRST
+from odor_marl.tasks import TASKS, Task, task
+
+#: The baselines that read odour.
+ODOUR = ("teacher", "surge_cast", "surge_cast (tuned)", "infotaxis", "space-aware infotaxis")
+POLICIES = (*BLIND, *ODOUR)
+#: ``--quick``: every task at toy sizes (a few minutes; the rules are not meant to hold at these sizes).
+QUICK = {"calibration_trials": 30, "test_trials": 40, "levy_steps": 3, "direct_turns": 5, "direct_steps": 3,
+         "surge": "quick"}  # fmt: skip
+SURGE = {"full": tuning.SURGE_AXES, "quick": ((0.1, 0.5), (1, 3), (3,), (0, 1), (np.radians(75),))}
+
+
+@dataclass(frozen=True)
+class BenchmarkConfig:
+    """The tasks, the trials of each stage, the blind grids' sizes (``levy_steps`` per axis,
+    ``direct_turns`` x ``direct_steps``), surge-and-cast's grid ("full" or "quick"), the rules' bounds."""
+
+    tasks: tuple[str, ...] = tuple(TASKS)
+    calibration_trials: int = 200
+    test_trials: int = 500
+    levy_steps: int = 6
+    direct_turns: int = 15
+    direct_steps: int = 14
+    surge: str = "full"
+    ceiling_max: float = 0.35
+    odour_min: float = 0.65
+    backend: str = "sequential"
+    address: str | None = None
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "tasks", tuple(self.tasks))
+        if not self.tasks:
+            raise ValueError(f"tasks must name at least one of {sorted(TASKS)}")
+        for name in self.tasks:
+            task(name)
+        check_int("calibration_trials", self.calibration_trials, 1, VALIDATION_FIRST - BENCHMARK_FIRST)
+        check_int("test_trials", self.test_trials, 1, CALIBRATION_FIRST)
+        check_int("levy_steps", self.levy_steps, 2, 50)
+        check_int("direct_turns", self.direct_turns, 1, 200)
+        check_int("direct_steps", self.direct_steps, 1, 200)
+        check_choice("surge", self.surge, list(SURGE))
+        check_number("ceiling_max", self.ceiling_max, 0.0, 1.0)
+        check_number("odour_min", self.odour_min, 0.0, 1.0)
+        check_choice("backend", self.backend, BACKENDS)
+
+
+def infotaxis_for(config: SearchConfig, detection: DetectionMap, threshold: float, space_aware: bool) -> Infotaxis:
+    """Infotaxis in ``config``'s arena (cooperative when several robots share the world)."""
+    p = config.plume
+    return Infotaxis(detection, (p.x_min, p.x_max, p.y_min, p.y_max), threshold, config.success_radius,
+                     space_aware=space_aware)  # fmt: skip
+
+
+def calibrate(config: SearchConfig, cfg: BenchmarkConfig, detection: DetectionMap) -> dict:
+    """Stage 1: each family's best candidate on the calibration trials, with its calibration success."""
+    n = cfg.calibration_trials
+    plumes = list(record_batches(config, n, BENCHMARK_FIRST))
+    out = search_blind(config, n, cfg.levy_steps, cfg.direct_turns, cfg.direct_steps, plumes)
+    grid = tuning.surge_grid(SURGE[cfg.surge])
+    params, rate = tuning.best(grid, tuning.score_grid(tuning.surge_cast, grid, config, n, BENCHMARK_FIRST, plumes))
+    out["surge_cast (tuned)"] = {"params": params.tolist(), "calibration_success": rate, "candidates": len(grid)}
+    for name, space_aware in (("infotaxis", False), ("space-aware infotaxis", True)):
+        rates = []
+        for threshold in detection.thresholds:
+            policy = infotaxis_for(config, detection, threshold, space_aware)
+            wins = [evaluate({"p": policy}, config, p.batch_size, s, progress=False, plume=p)[1]["p"].success
+                    for s, p in plumes]  # fmt: skip
+            rates.append(float(np.concatenate(wins).mean()))
+        k = int(np.argmax(rates))
+        out[name] = {"params": [detection.thresholds[k]], "calibration_success": rates[k],
+                     "candidates": len(rates)}  # fmt: skip
+    return out
+
+
+def policies_from(config: SearchConfig, tuned: dict, detection: DetectionMap) -> dict[str, Controller]:
+    """Every policy of the test, from the calibration's choices."""
+    return {**blind_policies(tuned), "teacher": FuzzyLevyTaxis(), "surge_cast": SurgeCast(),
+            "surge_cast (tuned)": tuning.surge_cast(np.array(tuned["surge_cast (tuned)"]["params"])),
+            "infotaxis": infotaxis_for(config, detection, tuned["infotaxis"]["params"][0], False),
+            "space-aware infotaxis": infotaxis_for(config, detection, tuned["space-aware infotaxis"]["params"][0],
+                                                   True)}  # fmt: skip
+
+
+def judge(raw: dict[str, Trials], cfg: BenchmarkConfig) -> dict:
+    """Per policy: success (every source) and any-source success with Wilson intervals, steps, overhead and the
+    odour share against its masked twin; the blind ceiling and the rules."""
+    rows = {}
+    for name in POLICIES:
+        t, blind = raw[name], raw[masked(name)]
+        n, k, k_any = len(t.success), int(t.success.sum()), int(t.any_success.sum())
+        steps = t.finish_steps[t.success]
+        rows[name] = {
+            "success": k / n, "success_ci": wilson_interval(k, n), "any_source": k_any / n,
+            "any_source_ci": wilson_interval(k_any, n),
+            "steps_median": float(np.median(steps)) if steps.size else None,
+            "overhead_median": float(np.median(t.overhead[t.success])) if steps.size else None,
+            **odour_share(t.success, blind.success), "outcomes": t.success.astype(int).tolist(),
+        }  # fmt: skip
+    blind = {m: rows[m]["success"] for m in BLIND} | {masked(m): rows[m]["masked_success"] for m in ODOUR}
+    best = max(ODOUR, key=lambda m: rows[m]["success"])
+    strict = ceiling(blind)
+    rules = {"ceiling": strict["success"] <= cfg.ceiling_max, "odour": rows[best]["success"] >= cfg.odour_min}
+    return {"policies": rows, "blind_ceiling": strict, "named_blind_ceiling": ceiling({m: blind[m] for m in BLIND}),
+            "best_odour": {"policy": best, "success": rows[best]["success"]}, "rules": rules}  # fmt: skip
+
+
+def evaluate_task(spec: Task, config: SearchConfig, cfg: BenchmarkConfig, detection: DetectionMap,
+                  picture: Path | None = None) -> dict:  # fmt: skip
+    """Calibrate, test and judge every policy on task ``spec`` (test preset ``config``); ``picture``: where to
+    draw the task."""
+    began = time.perf_counter()
+    tuned = calibrate(config, cfg, detection)
+    policies = policies_from(config, tuned, detection)
+    columns = odour_columns(config)
+    everything = {**policies, **{masked(m): OdourBlind(c, columns) for m, c in policies.items()}}
+    _, raw = evaluate(everything, config, cfg.test_trials, 0, progress=False)
+    unit = {"task": spec.name, "why": spec.why, "reference": spec.reference, "n_robots": config.n_robots,
+            "n_sources": config.plume.n_sources, "tuned": tuned, **judge(raw, cfg),
+            "seconds": time.perf_counter() - began}  # fmt: skip
+    if picture is not None:
+        from experiments.benchmark_report import task_picture
+
+        best = unit["best_odour"]["policy"]
+        task_picture(policies[best], raw[best], config, spec, picture, title=best)
+    return unit
+
+
+def run_task(out: str, cfg: BenchmarkConfig, name: str) -> dict:
+    """One task of the suite, cached in ``out/tasks/NAME``: ``evaluate_task`` with its picture."""
+    folder = Path(out) / "tasks" / name
+    spec = task(name)
+    config = make_config(spec.test)
+    detection = stored_detection_map(config)
+    settings = json.loads(json.dumps({"benchmark": {**asdict(cfg), "tasks": None, "backend": None, "address": None},
+                                      "task": name, "test_env": config.to_dict(), "detection": detection.world,
+                                      "teacher": FuzzyLevyTaxis().to_dict()}))  # fmt: skip
+    stage = Stage(folder, settings, ["unit.json"])
+    if stage.done:
+        return json.loads((folder / "unit.json").read_text())
+    unit = evaluate_task(spec, config, cfg, detection, folder / f"{name}.png")
+    write_json(folder / "unit.json", unit)
+    stage.finish()
+    return json.loads((folder / "unit.json").read_text())
+
+
+def benchmark(out: str | Path, cfg: BenchmarkConfig, log=print) -> dict:
+    """Run (or resume) every task into ``out``; writes ``benchmark.json``, ``benchmark.md``, the success figure
+    and each task's picture."""
+    from experiments.benchmark_report import write_report
+
+    out = Path(out)
+    write_json(out / "config.json", {"benchmark": asdict(cfg)})
+    units = run_units(run_task, [(str(out), cfg, name) for name in cfg.tasks], cfg.backend, cfg.address,
+                      label=lambda a: f"task {a[2]}", log=log)  # fmt: skip
+    result = json.loads(json.dumps({"config": asdict(cfg), "tasks": {n: units[(str(out), cfg, n)] for n in cfg.tasks}}))
+    write_json(out / "benchmark.json", result)
+    write_report(out, result)
+    return result

@@ -1,0 +1,84 @@
+"""Honest judging: the blind ceiling of a world and the odour share of a policy, as every report gives them.
+
+* The **blind policies** of a world: Straight, Upwind, and the best constant Levy action and constant
+  direct action, each chosen by a grid search (``experiments.tuning``: 216 and 210 candidates by default)
+  on calibration trials of the world (trial indices from ``odor_marl.seeds.BENCHMARK_FIRST``, which no
+  test uses). Its **blind ceiling** on some trials is the best of them on those trials; reports that also
+  run odour-using policies with their readings masked count those masked twins as blind policies too
+  (a masked policy with memory, e.g. a zigzag, is still odour-blind).
+* A policy's **odour share**: its success minus the success of the same policy with its odour readings
+  masked (``OdourBlind``), on the same trials, with McNemar's exact test; a policy *uses odour* only
+  when the share is > 0 at p < 0.05.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from baselines import Straight, Upwind
+from experiments import tuning
+from odor_marl.config import SearchConfig
+from odor_marl.controllers import Controller
+from odor_marl.evaluation import mcnemar, record_batches
+from odor_marl.io import write_json
+from odor_marl.seeds import BENCHMARK_FIRST
+
+#: The blind policies' names, in report order.
+BLIND = ("straight", "upwind", "blind levy", "blind direct")
+
+
+def masked(name: str) -> str:
+    """The report name of ``name`` with its odour readings masked."""
+    return f"{name} (odour masked)"
+
+
+def search_blind(config: SearchConfig, trials: int = 200, levy_steps: int = 6, direct_turns: int = 15,
+                 direct_steps: int = 14, plumes: list | None = None) -> dict:  # fmt: skip
+    """The best constant Levy (mu, alpha, beta) and direct (turn, step) actions on ``trials`` calibration trials:
+    {"blind levy" | "blind direct": {"params", "calibration_success", "candidates"}}. ``plumes``: those trials'
+    recorded batches, when the caller shares them."""
+    plumes = list(record_batches(config, trials, BENCHMARK_FIRST)) if plumes is None else plumes
+    out = {}
+    grids = {"blind levy": (tuning.constant_levy, tuning.levy_grid(levy_steps)),
+             "blind direct": (tuning.constant_direct, tuning.direct_grid(direct_turns, direct_steps))}  # fmt: skip
+    for name, (make, grid) in grids.items():
+        params, rate = tuning.best(grid, tuning.score_grid(make, grid, config, trials, BENCHMARK_FIRST, plumes))
+        out[name] = {"params": params.tolist(), "calibration_success": rate, "candidates": len(grid)}
+    return out
+
+
+def blind_policies(chosen: dict) -> dict[str, Controller]:
+    """Straight, Upwind and the chosen constant actions (``search_blind``'s result) as controllers."""
+    return {"straight": Straight(), "upwind": Upwind(),
+            "blind levy": tuning.constant_levy(np.array(chosen["blind levy"]["params"])),
+            "blind direct": tuning.constant_direct(np.array(chosen["blind direct"]["params"]))}  # fmt: skip
+
+
+def cached_blind_search(path: str | Path, config: SearchConfig, trials: int = 200) -> dict:
+    """``search_blind`` on ``config``, kept in the JSON file ``path`` for this config and trial count."""
+    path = Path(path)
+    key = json.loads(json.dumps({"config": config.to_dict(), "trials": trials}))
+    if path.exists():
+        saved = json.loads(path.read_text())
+        if isinstance(saved, dict) and saved.get("key") == key:
+            return saved["chosen"]
+    chosen = search_blind(config, trials)
+    write_json(path, {"key": key, "chosen": chosen})
+    return chosen
+
+
+def odour_share(success: np.ndarray, masked_success: np.ndarray) -> dict:
+    """Success minus the masked twin's on the same trials, its 95 % interval and McNemar's p."""
+    test = mcnemar(success, masked_success)
+    return {"masked_success": float(np.mean(masked_success)), "odour_share": test["difference"],
+            "odour_share_ci": test["difference_ci"], "odour_share_p": test["success_p_value"],
+            "uses_odour": bool(test["difference"] > 0 and test["success_p_value"] < 0.05)}  # fmt: skip
+
+
+def ceiling(blind_success: dict[str, float]) -> dict:
+    """The best of the blind policies' success rates: {"policy", "success"}."""
+    best = max(blind_success, key=blind_success.get)
+    return {"policy": best, "success": float(blind_success[best])}

@@ -1,0 +1,38 @@
+"""Independent units of a study, run in turn or on Ray (``backend``: "sequential" or "ray").
+
+A unit is a function call whose result is plain data and which caches itself on disk, so a study resumes
+and gives the same results on either backend. On Ray each unit is a task of one CPU: ``ray.init()``
+starts Ray on this machine, or ``address`` joins a running cluster (``ray start --head`` ...).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Hashable, Sequence
+from typing import Any
+
+from tqdm.auto import tqdm
+
+BACKENDS = ("sequential", "ray")
+
+
+def run_units(fn: Callable[..., Any], units: Sequence[tuple], backend: str = "sequential",
+              address: str | None = None, label: Callable[[tuple], str] = str,
+              log: Callable[[str], None] = print) -> dict[Hashable, Any]:  # fmt: skip
+    """``{unit: fn(*unit)}`` for every unit (a tuple of arguments), in turn or on Ray."""
+    if backend not in BACKENDS:
+        raise ValueError(f"backend = {backend!r} is not one of {list(BACKENDS)}")
+    if backend == "sequential":
+        return {u: fn(*u) for u in tqdm(units, desc="units", disable=None)}
+    try:
+        import ray
+    except ImportError:
+        raise ValueError("backend = 'ray' needs the ray extra: pip install 'odor-marl[ray]'") from None
+    ray.init(address=address, ignore_reinit_error=True, include_dashboard=False, log_to_driver=False)
+    remote = ray.remote(num_cpus=1)(fn)
+    futures = {remote.remote(*u): u for u in units}
+    done, pending = {}, list(futures)
+    while pending:
+        ready, pending = ray.wait(pending, num_returns=1)
+        done[futures[ready[0]]] = ray.get(ready[0])
+        log(f"{label(futures[ready[0]])}: done ({len(done)}/{len(units)})")
+    return {u: done[u] for u in units}
