@@ -22,7 +22,7 @@ from experiments.report import over_seeds, paired_over_seeds
 from experiments.reproduce import default_tree, reproduce
 from experiments.settings import apply
 from experiments.variants import VARIANTS
-from odor_marl.checks import check_choice, check_int
+from odor_marl.checks import check_choice, check_int, coerce_numbers
 from odor_marl.io import atomic_path, write_json
 
 
@@ -38,6 +38,7 @@ class AblationConfig:
     base: tuple[tuple[str, object], ...] = ()
 
     def __post_init__(self) -> None:
+        coerce_numbers(self)
         object.__setattr__(self, "variants", tuple(self.variants))
         base = self.base.items() if isinstance(self.base, dict) else self.base
         object.__setattr__(self, "base", tuple((str(k), v) for k, v in base))

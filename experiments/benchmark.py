@@ -36,7 +36,7 @@ from experiments import tuning
 from experiments.judging import BLIND, blind_policies, ceiling, masked, odour_share, search_blind
 from experiments.reproduce import Stage
 from experiments.units import BACKENDS, run_units
-from odor_marl.checks import check_choice, check_int, check_number
+from odor_marl.checks import check_choice, check_int, check_number, coerce_numbers
 from odor_marl.config import SearchConfig, make_config
 from odor_marl.controllers import Controller, OdourBlind
 from odor_marl.evaluation import Trials, evaluate, record_batches, wilson_interval
@@ -73,6 +73,7 @@ class BenchmarkConfig:
     address: str | None = None
 
     def __post_init__(self) -> None:
+        coerce_numbers(self)
         object.__setattr__(self, "tasks", tuple(self.tasks))
         if not self.tasks:
             raise ValueError(f"tasks must name at least one of {sorted(TASKS)}")

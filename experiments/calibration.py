@@ -19,7 +19,7 @@ from scipy.optimize import isotonic_regression
 
 from baselines import CONTROLLERS
 from experiments.cells import run_cells
-from odor_marl.checks import check_int, check_number
+from odor_marl.checks import check_int, check_number, coerce_numbers
 from odor_marl.config import make_config
 from odor_marl.io import write_json
 from odor_marl.seeds import WORLD_CALIBRATION_FIRST
@@ -37,6 +37,7 @@ class CalibrateConfig:
     first_trial: int = WORLD_CALIBRATION_FIRST
 
     def __post_init__(self) -> None:
+        coerce_numbers(self)
         object.__setattr__(self, "gains", tuple(sorted(float(g) for g in self.gains)))
         make_config(self.test_config)
         if self.controller not in CONTROLLERS:

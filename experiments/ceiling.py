@@ -24,7 +24,7 @@ from experiments.search import Scorer, generation, teacher_from_vector, teacher_
 from mcofis.controller import ActorController
 from mcofis.model import MCOTSK
 from mcofis.supervised import SupervisedConfig, train_supervised
-from odor_marl.checks import check_choice, check_int
+from odor_marl.checks import check_choice, check_int, coerce_numbers
 from odor_marl.config import make_config
 from odor_marl.datasets import collect_pairs
 from odor_marl.evaluation import wilson_interval
@@ -46,6 +46,7 @@ class CeilingConfig:
     seed: int = 0
 
     def __post_init__(self) -> None:
+        coerce_numbers(self)
         object.__setattr__(self, "forms", tuple(self.forms))
         make_config(self.world), make_config(f"{self.world}_test")
         for name, low in (("trials", 1), ("held_out", 1), ("iterations", 0), ("population", 2), ("elite", 1)):

@@ -41,7 +41,7 @@ from mcofis.controller import ActorController
 from mcofis.model import MCOTSK, MCOTSKConfig
 from mcofis.supervised import SupervisedConfig, train_supervised
 from mcofis.trainer import TrainConfig, Trainer
-from odor_marl.checks import check_choice, check_int
+from odor_marl.checks import check_choice, check_int, coerce_numbers
 from odor_marl.config import SearchConfig, make_config
 from odor_marl.controllers import OdourBlind
 from odor_marl.datasets import collect_pairs
@@ -88,6 +88,7 @@ class MemoryConfig:
     address: str | None = None
 
     def __post_init__(self) -> None:
+        coerce_numbers(self)
         object.__setattr__(self, "tasks", tuple(self.tasks))
         for name in self.tasks:
             if task(name).reference:

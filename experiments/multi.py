@@ -29,7 +29,7 @@ from mcofis.algorithms.ddpg import DDPGConfig
 from mcofis.controller import ActorController
 from mcofis.supervised import SupervisedConfig, train_supervised
 from mcofis.trainer import TrainConfig, Trainer
-from odor_marl.checks import check_choice, check_int
+from odor_marl.checks import check_choice, check_int, coerce_numbers
 from odor_marl.config import SearchConfig, make_config
 from odor_marl.controllers import OdourBlind
 from odor_marl.datasets import collect_pairs
@@ -64,6 +64,7 @@ class MultiConfig:
     address: str | None = None
 
     def __post_init__(self) -> None:
+        coerce_numbers(self)
         for name in ("robots", "sources", "methods"):
             object.__setattr__(self, name, tuple(getattr(self, name)))
         for n in self.robots:

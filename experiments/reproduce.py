@@ -33,7 +33,7 @@ from mcofis.controller import ActorController
 from mcofis.model import MCOTSK, MCOTSKConfig
 from mcofis.supervised import SupervisedConfig, train_supervised
 from mcofis.trainer import TrainConfig
-from odor_marl.checks import check_choice, check_int
+from odor_marl.checks import check_choice, check_int, coerce_numbers
 from odor_marl.config import SearchConfig, make_config
 from odor_marl.controllers import OdourBlind
 from odor_marl.datasets import collect_pairs, save_pairs
@@ -64,6 +64,7 @@ class ReproduceConfig:
     ceiling_trials: int = 200  # calibration trials on which the blind ceiling's constant policies are chosen
 
     def __post_init__(self) -> None:
+        coerce_numbers(self)
         check_choice("world", self.world, WORLDS)
         check_choice("trials", self.trials, ("test", "validation"))
         check_int("teacher_trials", self.teacher_trials, 1, 10**4)

@@ -25,7 +25,7 @@ from baselines import FuzzyLevyTaxis, Straight, SurgeCast, Upwind
 from experiments.cells import run_cells
 from mcofis.controller import ActorController
 from mcofis.supervised import SupervisedConfig, train_supervised
-from odor_marl.checks import check_int
+from odor_marl.checks import check_int, coerce_numbers
 from odor_marl.config import CALIBRATED_NOISE_GAIN, SearchConfig, make_config
 from odor_marl.datasets import collect_pairs
 from odor_marl.io import write_json
@@ -50,6 +50,7 @@ class SensitivityConfig:
     seed: int = 0  # teacher data and behaviour cloning
 
     def __post_init__(self) -> None:
+        coerce_numbers(self)
         object.__setattr__(self, "gains", tuple(float(g) for g in self.gains))
         check_int("trials", self.trials, 1, 10**6)
         check_int("first_trial", self.first_trial, 0, 10**8)

@@ -12,8 +12,7 @@ from __future__ import annotations
 import dataclasses
 from typing import Any
 
-import yaml
-
+from odor_marl.checks import load_yaml
 from odor_marl.config import SearchConfig, make_config
 from odor_marl.plume.config import PlumeConfig
 
@@ -21,13 +20,13 @@ Tree = dict[str, Any]
 
 
 def parse_set(pairs: list[str]) -> dict[str, Any]:
-    """``["key=value", ...]`` to a dict; values read as YAML."""
+    """``["key=value", ...]`` to a dict; values read as YAML (1.2's numbers: ``1e-9`` is a float)."""
     out = {}
     for pair in pairs:
         key, sep, value = pair.partition("=")
         if not sep or not key:
             raise ValueError(f"--set expects key=value, got {pair!r}")
-        out[key] = yaml.safe_load(value)
+        out[key] = load_yaml(value)
     return out
 
 

@@ -28,7 +28,7 @@ import torch
 from torch import nn
 
 from odor_marl.actions import LEVY_BOUNDS, LEVY_NAMES
-from odor_marl.checks import check_choice, check_int, check_number
+from odor_marl.checks import check_choice, check_int, check_number, coerce_numbers
 from odor_marl.io import load_tensors, save_tensors
 
 #: What actor files are tagged with, and their format version.
@@ -54,6 +54,7 @@ class MCOTSKConfig:
     action_model: str = "levy"
 
     def __post_init__(self) -> None:
+        coerce_numbers(self)
         object.__setattr__(self, "output_bounds", tuple(tuple(map(float, b)) for b in self.output_bounds))
         object.__setattr__(self, "output_names", tuple(self.output_names))
         object.__setattr__(self, "input_names", tuple(self.input_names))

@@ -16,7 +16,7 @@ import numpy as np
 import torch
 
 from mcofis.model import MCOTSK, MCOTSKConfig
-from odor_marl.checks import check_int, check_number
+from odor_marl.checks import check_int, check_number, coerce_numbers
 
 
 @dataclass(frozen=True)
@@ -30,6 +30,7 @@ class SupervisedConfig:
     seed: int = 0
 
     def __post_init__(self) -> None:
+        coerce_numbers(self)
         check_int("batch_size", self.batch_size, 1, 10**6)
         check_number("lr", self.lr, 0.0, 10.0, low_open=True)
         check_number("weight_decay", self.weight_decay, 0.0)

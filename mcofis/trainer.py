@@ -23,7 +23,7 @@ from mcofis.algorithms.ddpg import DDPG, DDPGConfig
 from mcofis.algorithms.learner import Learner
 from mcofis.algorithms.maddpg import MADDPG
 from mcofis.model import MCOTSK
-from odor_marl.checks import check_choice, check_int
+from odor_marl.checks import check_choice, check_int, coerce_numbers
 from odor_marl.config import SearchConfig
 from odor_marl.core import SearchCore, state_bounds
 from odor_marl.plume import RecordedPlume
@@ -47,6 +47,7 @@ class TrainConfig:
     seed: int = 0
 
     def __post_init__(self) -> None:
+        coerce_numbers(self)
         check_int("episodes", self.episodes, 1, 10**7)
         check_int("snapshot_every", self.snapshot_every, 1, 10**7)
         check_choice("sharing", self.sharing, SHARING)

@@ -4,8 +4,11 @@ import gymnasium
 
 from odor_marl.config import PRESETS, SearchConfig, make_config
 from odor_marl.core import SearchCore
-from odor_marl.env import OdorSearchEnv, aec_env, parallel_env
 from odor_marl.plume import FilamentPlume, GaussianPlume, PlumeConfig, PlumeModel
+from odor_marl.search_env import OdorSearchEnv, aec_env, parallel_env
+
+#: PettingZoo's convention: ``env()`` is the AEC env, ``parallel_env()`` the parallel one.
+env = aec_env
 
 __all__ = [
     "PRESETS",
@@ -17,6 +20,7 @@ __all__ = [
     "SearchConfig",
     "SearchCore",
     "aec_env",
+    "env",
     "make_config",
     "parallel_env",
 ]

@@ -55,3 +55,47 @@ def check_bool(field: str, value: bool) -> bool:
     if not isinstance(value, bool):
         raise ValueError(f"{field} must be true or false, got {value!r}")
     return value
+
+
+def load_yaml(text: str):
+    """YAML as configs read it: the safe loader with YAML 1.2's numbers, so that ``1e-9`` and ``9e-1`` are
+    floats (YAML 1.1, PyYAML's default, reads exponents without a dot as strings)."""
+    import re
+
+    import yaml
+
+    class Loader(yaml.SafeLoader):
+        pass
+
+    number = re.compile(r"^[-+]?(\.[0-9]+|[0-9]+(\.[0-9]*)?)([eE][-+]?[0-9]+)?$"
+                        r"|^[-+]?\.(inf|Inf|INF)$|^\.(nan|NaN|NAN)$")
+    tag = "tag:yaml.org,2002:float"
+    Loader.add_implicit_resolver(tag, number, list("-+0123456789."))
+    Loader.yaml_implicit_resolvers = {k: [(t, rx) for t, rx in v if t != tag or rx is number]
+                                      for k, v in Loader.yaml_implicit_resolvers.items()}  # fmt: skip
+    return yaml.load(text, Loader=Loader)  # noqa: S506 (a SafeLoader)
+
+
+def coerce_numbers(config) -> None:
+    """Replace a dataclass config's numeric fields given as numeric strings (a YAML or JSON quirk, or a caller's)
+    by their numbers, in place; a field declared ``float`` takes an int as a float. Anything else is left
+    for the field's own check, which names it."""
+    import dataclasses
+
+    for f in dataclasses.fields(config):
+        if not f.init:
+            continue
+        value = getattr(config, f.name)
+        kind = str(f.type).replace(" ", "")
+        if isinstance(value, bool):
+            continue
+        if kind in ("float", "float|None") and isinstance(value, str | int) and not isinstance(value, bool):
+            try:
+                object.__setattr__(config, f.name, float(value))
+            except ValueError:
+                pass
+        elif kind in ("int", "int|None") and isinstance(value, str):
+            try:
+                object.__setattr__(config, f.name, int(value))
+            except ValueError:
+                pass

@@ -14,7 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from odor_marl.actions import LEVY_BOUNDS
-from odor_marl.checks import check_bool, check_choice, check_int, check_number
+from odor_marl.checks import check_bool, check_choice, check_int, check_number, coerce_numbers, load_yaml
 from odor_marl.plume.config import PlumeConfig, steps
 from odor_marl.plume.factory import plume_class
 from odor_marl.seeds import TEST_OFFSET
@@ -112,6 +112,7 @@ class SearchConfig:
     frozen_agents: bool = False
 
     def __post_init__(self) -> None:
+        coerce_numbers(self)
         if isinstance(self.plume, dict):
             object.__setattr__(self, "plume", task_plume(**self.plume))
         if not isinstance(self.plume, PlumeConfig):
@@ -275,9 +276,7 @@ def make_config(config: str | Path | SearchConfig | dict | None = "paper", _base
         if path.suffix.lower() == ".json":
             data = json.loads(text)
         else:
-            import yaml
-
-            data = yaml.safe_load(text)
+            data = load_yaml(text)
         if not isinstance(data, dict):
             raise ValueError(f"config file {path} must hold a mapping of fields, got {type(data).__name__}")
         base = _from_dict(data, (*_bases, str(path.resolve())))

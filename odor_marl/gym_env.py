@@ -9,13 +9,11 @@ import gymnasium
 import numpy as np
 
 from odor_marl.config import SearchConfig
-from odor_marl.env import RENDER_MODES, OdorSearchEnv
+from odor_marl.search_env import RENDER_MODES, OdorSearchEnv
 
 
 class PlumeSearchEnv(gymnasium.Env):
-    """One robot, ``gymnasium.Env`` API; same rules, seeds and infos as ``OdorSearchEnv``, except that the
-    end-of-episode figures appear only on the last step (Gymnasium's checker compares infos with ``==``,
-    for which a NaN placeholder never equals itself).
+    """One robot, ``gymnasium.Env`` API; same rules, seeds and infos as ``OdorSearchEnv``.
 
     ``gymnasium.make("odor_marl/PlumeSearch-v0", config="paper_test")``.
     """
@@ -40,11 +38,11 @@ class PlumeSearchEnv(gymnasium.Env):
         if seed is None and not self.par.seeded:  # first reset without a seed: use gymnasium's generator
             seed = int(self.np_random.integers(2**31))
         obs, infos = self.par.reset(seed=seed, options=options)
-        return obs["robot_0"], _known(infos["robot_0"])
+        return obs["robot_0"], infos["robot_0"]
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict]:
         obs, rew, term, trunc, info = self.par.step({"robot_0": action})
-        return obs["robot_0"], rew["robot_0"], term["robot_0"], trunc["robot_0"], _known(info["robot_0"])
+        return obs["robot_0"], rew["robot_0"], term["robot_0"], trunc["robot_0"], info["robot_0"]
 
     def render(self) -> np.ndarray | None:
         return self.par.render()
@@ -52,7 +50,3 @@ class PlumeSearchEnv(gymnasium.Env):
     def close(self) -> None:
         self.par.close()
 
-
-def _known(info: dict) -> dict:
-    """The info without its not-yet-known (NaN) end-of-episode figures."""
-    return {k: v for k, v in info.items() if not (isinstance(v, float) and np.isnan(v))}

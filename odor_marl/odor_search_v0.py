@@ -5,8 +5,8 @@
     env = odor_search_v0.parallel_env("multi_4x2")
 """
 
-from odor_marl.env import OdorSearchEnv as raw_env
-from odor_marl.env import aec_env as env
-from odor_marl.env import parallel_env
+from odor_marl.search_env import OdorSearchEnv as raw_env
+from odor_marl.search_env import aec_env as env
+from odor_marl.search_env import parallel_env
 
 __all__ = ["env", "parallel_env", "raw_env"]

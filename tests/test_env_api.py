@@ -174,7 +174,7 @@ def test_gymnasium_make_registered_on_import():
 
 
 def test_infos_are_numbers_with_the_same_keys_every_step():
-    from odor_marl.env import INFO_KEYS
+    from odor_marl.search_env import INFO_KEYS
 
     env = parallel_env("multi_4x2", max_steps=12)
     _, infos = env.reset(seed=2)
@@ -186,9 +186,14 @@ def test_infos_are_numbers_with_the_same_keys_every_step():
         for info in step.values():
             assert tuple(info) == INFO_KEYS
             assert all(isinstance(v, int | float | np.ndarray) and not isinstance(v, str) for v in info.values())
-    assert all(np.isnan(i["distance_overhead"]) for i in seen[0].values())
+    assert all(i["distance_overhead"] == 1.0 and i["straight_line_distance"] == 0.0 for i in seen[0].values())
+    assert all(np.isfinite(v).all() for step in seen for i in step.values() for v in i.values())  # no NaN placeholder
     last = {a: i for step in seen for a, i in step.items() if i["status"] != 0}  # each robot's final info
-    assert all(np.isfinite(i["straight_line_distance"]) for i in last.values())
+    core = env.core
+    straight, overhead = core.distance_overhead()
+    for a, i in last.items():  # the last info holds the paper's figures
+        k = env.possible_agents.index(a)
+        assert i["straight_line_distance"] == straight[0, k] and i["distance_overhead"] == overhead[0, k]
 
 
 def test_public_space_dicts_and_actions_for_finished_robots():
@@ -222,3 +227,26 @@ def test_the_pettingzoo_module_convention():
     env = odor_search_v0.parallel_env("paper", render_mode="rgb_array")
     env.reset(seed=0)
     assert env.render("rgb_array").ndim == 3  # RLlib passes the mode
+
+
+SEEDED = ["paper", "multi_4x2", "search_lateral_v0", "search_two_sources_v0"]
+
+
+@pytest.mark.parametrize("name", SEEDED)
+def test_pettingzoo_seed_tests(name):
+    """PettingZoo's own seed tests: the same seed gives the same episodes (observations, rewards, infos: no
+    NaN placeholder that would never equal itself), AEC and parallel."""
+    from functools import partial
+
+    from pettingzoo.test import parallel_seed_test, seed_test
+
+    parallel_seed_test(partial(parallel_env, name), num_cycles=60)
+    seed_test(partial(odor_marl.env, name), num_cycles=60)
+
+
+def test_env_is_the_aec_factory_and_render_test_passes():
+    from pettingzoo.test import render_test
+    from pettingzoo.utils.env import AECEnv
+
+    assert isinstance(odor_marl.env("paper"), AECEnv) and odor_marl.env is odor_marl.aec_env
+    render_test(lambda render_mode=None: odor_marl.env("multi_4x2", render_mode=render_mode, max_steps=5))

@@ -164,3 +164,36 @@ def test_memory_study_at_toy_size_trains_every_arm_and_judges_them(tmp_path):
     assert set(rows) == {"teacher", "bc", "bc + ddpg", "bc + ddpg (warm-up)", "rl only", "cem"}
     assert (tmp_path / "search_lateral_v0" / "seed_0" / "actors" / "bc___ddpg__warm_up.pt").exists()
     assert "Target for bc + ddpg" in (tmp_path / "report.md").read_text()
+
+
+def test_rules_command_shows_what_a_memory_actor_does_when_it_loses_the_plume(tmp_path, capsys):
+    from experiments.cli import main
+    from mcofis.handset import memory_surge_cast_actor
+
+    config = make_config("paper", observations=OBS, action_model="wind", max_turn=math.radians(75))
+    path = memory_surge_cast_actor(config, surge_time=2.0, amplitude=2.0, growth=0.0).save(tmp_path / "actor.pt")
+    assert main(["rules", str(path)]) == 0
+    out = capsys.readouterr().out
+    table = out[out.index("No reading, heading 90 deg to the left"):].splitlines()
+    # surging for the first 2 s, then +75 deg (left) until 2 m of crosswind travel, -75 deg beyond
+    assert table[3].startswith("| 0 | +0 (1.00)") and table[6].startswith("| 4 | +75 (1.00) | +75 (1.00) | +75")
+    assert table[6].endswith("-75 (1.00) | -75 (1.00) |")
+
+
+def test_numbers_in_exponent_notation_are_numbers_everywhere(tmp_path):
+    """YAML 1.1 reads 1e-9 as a string; configs read YAML 1.2's numbers, and numeric strings from JSON or Python
+    become numbers, so a config never stores a number as text."""
+    from experiments.settings import apply, parse_set
+    from mcofis.algorithms.ddpg import DDPGConfig
+
+    assert parse_set(["gamma=9e-1", "noise_gain=1e0", "n_robots=3", "name=abc"]) == {
+        "gamma": 0.9, "noise_gain": 1.0, "n_robots": 3, "name": "abc"}  # fmt: skip
+    tree = apply({"ddpg": DDPGConfig()}, parse_set(["gamma=9e-1"]))
+    assert tree["ddpg"].gamma == 0.9 and isinstance(tree["ddpg"].gamma, float)
+    path = tmp_path / "c.yaml"
+    path.write_text("base: paper\nsensor_noise: 1e-3\nplume:\n  noise_gain: 2e0\n")
+    config = make_config(path)
+    assert config.sensor_noise == 0.001 and config.plume.noise_gain == 2.0
+    assert make_config("paper", success_radius="1.5").success_radius == 1.5  # a string from JSON or Python
+    with pytest.raises(ValueError, match="success_radius"):
+        make_config("paper", success_radius="wide")

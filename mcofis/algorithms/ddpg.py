@@ -29,7 +29,7 @@ from torch import nn
 from mcofis.algorithms.learner import Resumable
 from mcofis.algorithms.replay import ReplayBuffer
 from mcofis.model import MCOTSK
-from odor_marl.checks import check_bool, check_choice, check_int, check_number
+from odor_marl.checks import check_bool, check_choice, check_int, check_number, coerce_numbers
 from odor_marl.rollout import Step
 
 
@@ -59,6 +59,7 @@ class DDPGConfig:
     target_noise_clip: float = 0.5
 
     def __post_init__(self) -> None:
+        coerce_numbers(self)
         check_int("buffer_size", self.buffer_size, 1, 10**8)
         check_int("batch_size", self.batch_size, 1, 10**6)
         check_number("actor_lr", self.actor_lr, 0.0, 1.0, low_open=True)

@@ -13,7 +13,8 @@ reward 0 until every robot of its world has finished; then all N robots of that 
 with its last observation in ``infos[i]["terminal_observation"]`` (SB3's auto-reset convention) and
 ``infos[i]["TimeLimit.truncated"]`` True where the step limit ended that robot, and the world starts its
 next episode at once: the observation returned is the new episode's first. The done step's info also
-holds the robot's end-of-episode figures (``odor_marl.env.INFO_KEYS``, as the ParallelEnv's last infos).
+holds the robot's end-of-episode figures (``odor_marl.search_env.INFO_KEYS``, as the ParallelEnv's last
+infos).
 
 Seeds, as SB3's ``DummyVecEnv`` and SuperSuit's ``concat_vec_envs_v1`` give them: after ``seed(s)`` the next
 ``reset()`` starts world b with world seed ``s + b``, and its later episodes draw their seeds from
@@ -41,6 +42,7 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnvIndices, VecEnvO
 from odor_marl.config import SearchConfig, make_config
 from odor_marl.core import TRUNCATED, SearchCore
 from odor_marl.observations import feature_bounds
+from odor_marl.search_env import robot_infos
 from odor_marl.seeds import EpisodeSeeds
 
 
@@ -159,21 +161,7 @@ class SearchVecEnv(VecEnv):
 
 def _final_infos(core: SearchCore, row: int) -> list[dict[str, Any]]:
     """The end-of-episode infos of world ``row``'s robots, as ``OdorSearchEnv`` gives them on the last step."""
-    straight, overhead = core.distance_overhead()
-    return [
-        {
-            "position": core.pos[row, n].astype(np.float32),
-            "heading": float(core.heading[row, n]),
-            "path_length": float(core.path[row, n]),
-            "steps": int(core.steps[row, n]),
-            "status": int(core.status[row, n]),
-            "found_source": int(core.found_source[row, n]),
-            "reading": float(core.reading[row, n]),
-            "straight_line_distance": float(straight[row, n]),
-            "distance_overhead": float(overhead[row, n]),
-        }
-        for n in range(core.n_robots)
-    ]
+    return robot_infos(core, row, list(range(core.n_robots)))
 
 
 def make_sb3_vec_env(config: str | Path | SearchConfig | dict = "multi_4x2", num_worlds: int = 1,

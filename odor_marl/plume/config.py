@@ -16,7 +16,7 @@ from dataclasses import dataclass, field, fields
 import numpy as np
 from scipy.linalg import solve_discrete_lyapunov
 
-from odor_marl.checks import check_bool, check_choice, check_int, check_number
+from odor_marl.checks import check_bool, check_choice, check_int, check_number, coerce_numbers
 
 NOISE_INTEGRATIONS = ("dt", "sqrt_dt")
 #: Coordinates and spans of the area stay within +-10 km (m).
@@ -111,6 +111,7 @@ class PlumeConfig:
     _rates: tuple[float, ...] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
+        coerce_numbers(self)
         # Lists from JSON/YAML become tuples, so configs stay hashable and compare by value.
         try:
             object.__setattr__(self, "sources", tuple(tuple(float(c) for c in s) for s in self.sources))

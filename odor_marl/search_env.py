@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 from typing import Any
 
@@ -17,8 +16,9 @@ from odor_marl.core import TRUNCATED, SearchCore
 from odor_marl.plume.filament import MAX_SEED
 
 RENDER_MODES = ("human", "rgb_array")
-#: The keys of every info dict; ``status`` is a code of ``odor_marl.core.STATUS``; the last two are NaN
-#: until the robot's last step.
+#: The keys of every info dict; ``status`` is a code of ``odor_marl.core.STATUS``; the last two are the
+#: running straight-line distance from the start and the path length over it (1 before the robot moves),
+#: the paper's distance overhead at the robot's last step.
 INFO_KEYS = ("position", "heading", "path_length", "steps", "status", "found_source", "reading",
              "straight_line_distance", "distance_overhead")  # fmt: skip
 
@@ -29,11 +29,12 @@ class OdorSearchEnv(ParallelEnv, EzPickle):
     Observations and actions are float32 Boxes, identical for all robots (also as the public dicts
     ``observation_spaces`` / ``action_spaces``); actions are clipped to [-1, 1] (NaN or inf raise).
     Actions for robots that have finished are ignored (libraries such as TorchRL send actions for every
-    robot of a group); a name that is no robot's raises. Infos hold numbers only, with the same keys at
-    every step (``INFO_KEYS``): the status as a code (``odor_marl.core.STATUS``), and the end-of-episode
-    figures as NaN until the robot's last step. Seeding only through ``reset(seed=...)``: the episode
-    then uses exactly that world seed (so it matches world ``seed`` of a batched ``SearchCore``); later
-    resets without a seed draw their seeds from a generator seeded by it.
+    robot of a group); a name that is no robot's raises. Infos hold finite numbers only, with the same keys
+    at every step (``INFO_KEYS``): the status as a code (``odor_marl.core.STATUS``), and the running
+    straight-line distance and distance overhead, the paper's figures at the robot's last step. Seeding
+    only through ``reset(seed=...)``: the episode then uses exactly that world seed (so it matches world
+    ``seed`` of a batched ``SearchCore``); later resets without a seed draw their seeds from a generator
+    seeded by it.
 
     With ``frozen_agents`` every robot stays in ``agents`` until the episode is over; then each reports
     ``terminated`` if its own outcome is terminal (a source found, the area left, all sources found) and
@@ -104,7 +105,7 @@ class OdorSearchEnv(ParallelEnv, EzPickle):
         obs = self.core.reset(self.episode_seed)[0]
         self.agents = self.possible_agents[:]
         self.trajectory = [self.core.pos[0].copy()]
-        infos = {a: self._info(i, final=False) for a, i in self._index.items()}
+        infos = self._infos(self.agents)
         if self.render_mode == "human":
             self.render()
         return {a: obs[i] for a, i in self._index.items()}, infos
@@ -141,36 +142,22 @@ class OdorSearchEnv(ParallelEnv, EzPickle):
             status = self.core.status[0]
             terminated = np.full_like(terminated, over) & (status != TRUNCATED)
             truncated = np.full_like(truncated, over and bool((status == TRUNCATED).any()))
-            final = {a: over for a in self.agents}
-        else:
-            final = {a: bool(terminated[self._index[a]] or truncated[self._index[a]]) for a in self.agents}
-        out_obs, out_rew, out_term, out_trunc, out_info = {}, {}, {}, {}, {}
+        out_obs, out_rew, out_term, out_trunc = {}, {}, {}, {}
+        out_info = self._infos(self.agents)
         for agent in self.agents:
             i = self._index[agent]
             out_obs[agent] = obs[i]
             out_rew[agent] = float(reward[i])
             out_term[agent] = bool(terminated[i])
             out_trunc[agent] = bool(truncated[i])
-            out_info[agent] = self._info(i, final=final[agent])
         self.agents = [a for a in self.agents if not (out_term[a] or out_trunc[a])]
         if self.render_mode == "human":
             self.render()
         return out_obs, out_rew, out_term, out_trunc, out_info
 
-    def _info(self, i: int, final: bool) -> dict[str, Any]:
-        c = self.core
-        straight, overhead = c.distance_overhead() if final else (None, None)
-        return {
-            "position": c.pos[0, i].astype(np.float32),
-            "heading": float(c.heading[0, i]),
-            "path_length": float(c.path[0, i]),
-            "steps": int(c.steps[0, i]),
-            "status": int(c.status[0, i]),
-            "found_source": int(c.found_source[0, i]),
-            "reading": float(c.reading[0, i]),
-            "straight_line_distance": float(straight[0, i]) if final else math.nan,
-            "distance_overhead": float(overhead[0, i]) if final else math.nan,
-        }
+    def _infos(self, agents: list[str]) -> dict[str, dict[str, Any]]:
+        infos = robot_infos(self.core, 0, [self._index[a] for a in agents])
+        return dict(zip(agents, infos, strict=True))
 
     def state(self) -> np.ndarray:
         return self.core.state()[0]
@@ -198,6 +185,17 @@ class OdorSearchEnv(ParallelEnv, EzPickle):
 
             plt.close(self._figure)
             self._figure = None
+
+
+def robot_infos(core: SearchCore, row: int, robots: list[int]) -> list[dict[str, Any]]:
+    """The info dicts (``INFO_KEYS``, finite numbers only) of ``robots`` in world ``row`` of ``core``."""
+    straight, overhead = core.distance_overhead()
+    overhead = np.where(straight > 0, overhead, 1.0)  # 1 before the robot has moved
+    return [{"position": core.pos[row, i].astype(np.float32), "heading": float(core.heading[row, i]),
+             "path_length": float(core.path[row, i]), "steps": int(core.steps[row, i]),
+             "status": int(core.status[row, i]), "found_source": int(core.found_source[row, i]),
+             "reading": float(core.reading[row, i]), "straight_line_distance": float(straight[row, i]),
+             "distance_overhead": float(overhead[row, i])} for i in robots]  # fmt: skip
 
 
 def parallel_env(config: str | Path | SearchConfig | dict = "paper", render_mode: str | None = None,
