@@ -9,11 +9,11 @@ import os
 import sys
 import zipfile
 
-import numba
-import yaml
-
-from experiments import commands
-from odor_marl.plume.config import NOISE_INTEGRATIONS, PlumeConfig
+#: What the parser shows without importing the library, so that ``--help`` and usage errors start at once
+#: (``tests/test_hardening.py`` ties the noise integrations to ``odor_marl.plume.config`` and the policies
+#: to ``baselines.CONTROLLERS``): the corner-noise integrations and their default, evaluate's default policies.
+NOISE_INTEGRATIONS, NOISE_DEFAULT = ("dt", "sqrt_dt"), "dt"
+DEFAULT_POLICIES = ("teacher", "upwind", "straight", "surge_cast", "chemotaxis", "levy_walk", "random_walk")
 
 
 def _config_options(p: argparse.ArgumentParser, default: str | None, sections: str) -> None:
@@ -23,15 +23,23 @@ def _config_options(p: argparse.ArgumentParser, default: str | None, sections: s
                    help=f"override any {sections} field, e.g. --set noise_gain=2.5 (values read as YAML)")  # fmt: skip
 
 
+def _unit_options(p: argparse.ArgumentParser, out: str, quick: str) -> None:
+    """--out, --quick, --backend, --address of a study made of units (``experiments.units``)."""
+    p.add_argument("--out", default=None, help=f"output folder (default: {out}, or {out}_quick with --quick)")
+    p.add_argument("--quick", action="store_true", help=quick)
+    p.add_argument("--backend", choices=("sequential", "ray"), default=None, help="run the units in turn or on Ray")
+    p.add_argument("--address", default=None, help="a Ray cluster's address (default: ray.init() on this machine)")
+
+
 def _plume_parser(sub) -> None:
     p = sub.add_parser("plume", help="render a plume snapshot (PNG, like the paper's Figure 2) and a GIF")
     p.add_argument("--out", default="results/plume", help="output folder (default: %(default)s)")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--noise", choices=NOISE_INTEGRATIONS, default=PlumeConfig.noise_integration,
+    p.add_argument("--noise", choices=NOISE_INTEGRATIONS, default=NOISE_DEFAULT,
                    help="corner-noise integration (default: %(default)s)")  # fmt: skip
     p.add_argument("--gif-seconds", type=float, default=30.0, help="length of the GIF, 0 for none")
     _config_options(p, None, "PlumeConfig")
-    p.set_defaults(func=commands.plume)
+    p.set_defaults(func="plume")
     k = sub.add_parser("plume-bank", help="simulate M plume realisations x T robot steps once and store them")
     k.add_argument("--out", required=True, help="the new bank folder (select it with --set model=bank:DIR)")
     _config_options(k, "paper", "SearchConfig/PlumeConfig")
@@ -39,18 +47,18 @@ def _plume_parser(sub) -> None:
     k.add_argument("--steps", type=int, default=None, help="T robot steps each (default: the config's max_steps)")
     k.add_argument("--first-seed", type=int, default=None,
                    help="plume seed of realisation 0 (default: the config's seed_offset)")  # fmt: skip
-    k.set_defaults(func=commands.plume_bank)
+    k.set_defaults(func="plume_bank")
     e = sub.add_parser("episode", help="run one episode with random actions and write it as a GIF or MP4")
     _config_options(e, "paper", "SearchConfig/PlumeConfig")
     e.add_argument("--seed", type=int, default=0)
     e.add_argument("--out", default="results/episode.gif", help=".gif or .mp4 (default: %(default)s)")
-    e.set_defaults(func=commands.episode)
+    e.set_defaults(func="episode")
 
 
 def _controller_parsers(sub) -> None:
     v = sub.add_parser("evaluate", help="Monte Carlo test of controllers with common random numbers")
     _config_options(v, "paper_test", "SearchConfig/PlumeConfig")
-    v.add_argument("--policies", nargs="+", default=list(commands.DEFAULT_POLICIES),
+    v.add_argument("--policies", nargs="+", default=list(DEFAULT_POLICIES),
                    help="controller names or saved actors (.pt)")  # fmt: skip
     v.add_argument("--trials", type=int, default=200)
     v.add_argument("--seed", type=int, default=0)
@@ -58,14 +66,14 @@ def _controller_parsers(sub) -> None:
     v.add_argument("--ceiling-trials", type=int, default=200,
                    help="calibration trials on which the blind ceiling's constant policies are chosen (0: Straight, "
                    "Upwind and the masked policies only; default %(default)s)")  # fmt: skip
-    v.set_defaults(func=commands.evaluate_command)
+    v.set_defaults(func="evaluate_command")
     c = sub.add_parser("collect", help="teacher data: state-action pairs {C_t, dC_t, alpha, beta, mu} to .npz")
     _config_options(c, "paper", "SearchConfig/PlumeConfig")
     c.add_argument("--policy", default="teacher")
     c.add_argument("--trials", type=int, default=50)
     c.add_argument("--seed", type=int, default=0)
     c.add_argument("--out", default="results/teacher_data.npz")
-    c.set_defaults(func=commands.collect)
+    c.set_defaults(func="collect")
 
 
 def _learning_parsers(sub) -> None:
@@ -75,7 +83,7 @@ def _learning_parsers(sub) -> None:
     b.add_argument("--seed", type=int, default=None, help="shorthand for --set supervised.seed=S (default 0)")
     b.add_argument("--out", default="results/bc")
     _config_options(b, None, "MCOTSKConfig (model.*) or SupervisedConfig (supervised.*)")
-    b.set_defaults(func=commands.bc)
+    b.set_defaults(func="bc")
     t = sub.add_parser("train", help="the reinforced stage: DDPG from a (behaviour-cloned) actor, or RL only")
     _config_options(t, "paper", "SearchConfig/PlumeConfig, DDPGConfig (ddpg.*) or TrainConfig (train.*)")
     t.add_argument("--actor", default=None, help="initial actor (.pt); omit for the RL-only arm (grid init)")
@@ -88,15 +96,16 @@ def _learning_parsers(sub) -> None:
     t.add_argument("--resume", action="store_true", help="continue the run in --out (a larger --episodes extends it)")
     t.add_argument("--overwrite", action="store_true", help="delete a run already in --out and start afresh")
     t.add_argument("--tensorboard", action="store_true")
-    t.set_defaults(func=commands.train_command)
+    t.set_defaults(func="train_command")
     r = sub.add_parser("rules", help="print an actor's rule base in physical units and plot its memberships")
     r.add_argument("actor", help="a saved MCOTSK (.pt)")
     r.add_argument("--plot", default=None, help="PNG path for the membership functions")
-    r.set_defaults(func=commands.rules)
+    r.set_defaults(func="rules")
 
 
 def _study_parsers(sub) -> None:
-    q = sub.add_parser("reproduce", help="the paper's whole protocol: data, BC, DDPG, RL-only, 21-model test, report")
+    q = sub.add_parser("reproduce", help="the paper's whole protocol: data, BC, DDPG, RL-only, the Monte Carlo test, "
+                       "report")  # fmt: skip
     q.add_argument("--out", default="results/reproduce")
     q.add_argument("--seeds", type=int, default=1, help="repeat the protocol with seeds 0..S-1")
     q.add_argument("--episodes", type=int, default=None, help="shorthand for --set episodes=E (default 360)")
@@ -108,52 +117,41 @@ def _study_parsers(sub) -> None:
     q.add_argument("--variant", default=None, help="a named variant (experiments/variants.py), e.g. 'TD3'")
     _config_options(q, None, "setting of the reproduction (env fields apply to both envs; ddpg.*, train.*, "
                     "model.*, supervised.*, reproduce.*)")  # fmt: skip
-    q.set_defaults(func=commands.reproduce_command)
+    q.set_defaults(func="reproduce_command")
     b = sub.add_parser("benchmark", help="every baseline on every task that needs odour, against its blind ceiling")
-    b.add_argument("--out", default=None, help="output folder (default: results/benchmark, or "
-                   "results/benchmark_quick with --quick)")  # fmt: skip
-    b.add_argument("--quick", action="store_true", help="every task at toy sizes (a few minutes; for CI)")
-    b.add_argument("--backend", choices=("sequential", "ray"), default=None, help="run the tasks in turn or on Ray")
-    b.add_argument("--address", default=None, help="a Ray cluster's address (default: ray.init() on this machine)")
+    _unit_options(b, "results/benchmark", "every task at toy sizes (a few minutes; for CI)")
     _config_options(b, None, "BenchmarkConfig")
-    b.set_defaults(func=commands.benchmark_command)
+    b.set_defaults(func="benchmark_command")
     s = sub.add_parser("study", help="studies of the paper's world and beyond it (see odor-marl study -h)")
     studies = s.add_subparsers(dest="study", required=True)
     c = studies.add_parser("calibrate", help="the calibrated world: the noise gain where the teacher reaches ~85 %%")
     c.add_argument("--out", default="results/calibrate")
     _config_options(c, None, "CalibrateConfig")
-    c.set_defaults(func=commands.calibrate_command)
+    c.set_defaults(func="calibrate_command")
     m = studies.add_parser("sensitivity", help="success of memoryless control over the paper's unknowns")
     m.add_argument("--out", default="results/sensitivity")
     _config_options(m, None, "SensitivityConfig")
-    m.set_defaults(func=commands.sensitivity_command)
+    m.set_defaults(func="sensitivity_command")
     a = studies.add_parser("ablations", help="variants of the reinforced stage, each a --set away, over the same seeds")
     a.add_argument("--out", default="results/ablations")
     _config_options(a, None, "AblationConfig")
-    a.set_defaults(func=commands.ablations_command)
+    a.set_defaults(func="ablations_command")
     g = studies.add_parser("ceiling", help="the best memoryless controllers of the teacher's and the MCOTSK's form")
     g.add_argument("--out", default="results/ceiling")
     _config_options(g, None, "CeilingConfig")
-    g.set_defaults(func=commands.ceiling_command)
+    g.set_defaults(func="ceiling_command")
     u = studies.add_parser("multi", help="N robots x K sources: the teacher, baselines, BC, BC + DDPG (shared, per "
                            "robot), BC + centralised critic, RL only")  # fmt: skip
-    u.add_argument("--out", default="results/multi")
-    u.add_argument("--quick", action="store_true", help="a tiny grid at toy sizes (minutes; for CI)")
-    u.add_argument("--backend", choices=("sequential", "ray"), default=None, help="run the units in turn or on Ray")
-    u.add_argument("--address", default=None, help="a Ray cluster's address (default: ray.init() on this machine)")
+    _unit_options(u, "results/multi", "a tiny grid at toy sizes (minutes; for CI)")
     u.add_argument("--reproduction", default=None, metavar="DIR",
                    help="an odor-marl reproduce folder of the same world, set beside the N = K = 1 cell")
     _config_options(u, None, "MultiConfig (multi.*) or DDPGConfig (ddpg.*)")
-    u.set_defaults(func=commands.multi_command)
+    u.set_defaults(func="multi_command")
     y = studies.add_parser("memory", help="MCOTSK actors with memory trained by the framework on the benchmark's "
                            "tasks: teacher, BC, BC + DDPG, RL only, CEM (and MADDPG), 5 seeds")  # fmt: skip
-    y.add_argument("--out", default=None, help="output folder (default: results/memory, or results/memory_quick "
-                   "with --quick)")  # fmt: skip
-    y.add_argument("--quick", action="store_true", help="one task, two seeds at toy sizes (for CI)")
-    y.add_argument("--backend", choices=("sequential", "ray"), default=None, help="run the units in turn or on Ray")
-    y.add_argument("--address", default=None, help="a Ray cluster's address (default: ray.init() on this machine)")
+    _unit_options(y, "results/memory", "one task, two seeds at toy sizes (for CI)")
     _config_options(y, None, "MemoryConfig")
-    y.set_defaults(func=commands.memory_command)
+    y.set_defaults(func="memory_command")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -167,27 +165,33 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-#: The mistakes and failures a user meets (bad values, missing or corrupt files, a full disk, a diverged
-#: run): one line each, exit status 2.
-USER_ERRORS = (ValueError, OSError, KeyError, ArithmeticError, EOFError, RuntimeError, yaml.YAMLError,
-               zipfile.BadZipFile)  # fmt: skip
+def user_errors() -> tuple[type[BaseException], ...]:
+    """The mistakes and failures a user meets (bad values, missing or corrupt files, a full disk, a diverged
+    run): one line each, exit status 2."""
+    import yaml
+
+    return (ValueError, OSError, KeyError, ArithmeticError, EOFError, RuntimeError, yaml.YAMLError,
+            zipfile.BadZipFile)  # fmt: skip
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+    args = build_parser().parse_args(argv)  # --help and usage errors end here, before the library loads
     try:
+        import numba
         import torch
+
+        from experiments import commands
 
         torch.set_num_threads(max(1, args.threads))
         numba.set_num_threads(min(max(1, args.threads), numba.config.NUMBA_NUM_THREADS))  # the plume's worlds
-        return args.func(args)
+        return getattr(commands, args.func)(args)
     except KeyboardInterrupt:
         print("\ninterrupted", file=sys.stderr)
         return 130
     except BrokenPipeError:  # the reader went away (e.g. `odor-marl evaluate | head`): stop quietly
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 1
-    except USER_ERRORS as err:
+    except user_errors() as err:
         if args.debug:
             raise
         message = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__

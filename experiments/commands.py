@@ -19,6 +19,7 @@ from mcofis.model import MCOTSK, MCOTSKConfig
 from mcofis.rules import format_rules, loss_response
 from mcofis.supervised import SupervisedConfig, train_supervised
 from mcofis.trainer import TrainConfig
+from odor_marl.checks import did_you_mean
 from odor_marl.config import make_config
 from odor_marl.controllers import OdourBlind
 from odor_marl.datasets import collect_pairs, save_pairs
@@ -27,8 +28,6 @@ from odor_marl.io import write_json
 from odor_marl.observations import odour_columns
 from odor_marl.plume.config import PlumeConfig
 from odor_marl.seeds import BENCHMARK_FIRST
-
-DEFAULT_POLICIES = ("teacher", "upwind", "straight", "surge_cast", "chemotaxis", "levy_walk", "random_walk")
 
 
 def _search(args: argparse.Namespace):
@@ -101,7 +100,8 @@ def policy(name: str):
     if name.endswith(".pt"):
         return ActorController(MCOTSK.load(name))
     if name not in CONTROLLERS:
-        raise ValueError(f"unknown policy {name!r}; choose from {sorted(CONTROLLERS)} or give an actor file (.pt)")
+        raise ValueError(f"unknown policy {name!r}{did_you_mean(name, CONTROLLERS)}; choose from {sorted(CONTROLLERS)} "
+                         "or give an actor file (.pt)")  # fmt: skip
     return CONTROLLERS[name]()
 
 
@@ -314,24 +314,29 @@ QUICK_MULTI = {"robots": [1, 2], "sources": [1, 2], "seeds": 1, "teacher_trials"
 def multi_command(args: argparse.Namespace) -> int:
     from experiments.multi import default_tree, multi
 
-    shorthands = {"backend": args.backend, "address": args.address}
-    overrides = (QUICK_MULTI if args.quick else {}) | {k: v for k, v in shorthands.items() if v is not None}
-    tree = settings.apply(default_tree(), overrides | settings.parse_set(args.set))
+    tree, out = unit_study(args, default_tree(), QUICK_MULTI, "results/multi")
     t0 = time.perf_counter()
-    multi(args.out, tree, reproduction=args.reproduction)
-    print((Path(args.out) / "report.md").read_text())
-    print(f"done in {time.perf_counter() - t0:.0f} s -> {args.out}")
+    multi(out, tree, reproduction=args.reproduction)
+    print((Path(out) / "report.md").read_text())
+    print(f"done in {time.perf_counter() - t0:.0f} s -> {out}")
     return 0
+
+
+def unit_study(args: argparse.Namespace, tree: settings.Tree, quick: dict, out: str) -> tuple[settings.Tree, str]:
+    """A study's settings (``tree`` with --quick's sizes, --backend, --address and --set) and its output folder
+    (``out``, or ``out``_quick with --quick, so that a quick run never writes into a full one)."""
+    shorthands = {"backend": args.backend, "address": args.address}
+    overrides = (quick if args.quick else {}) | {k: v for k, v in shorthands.items() if v is not None}
+    return settings.apply(tree, overrides | settings.parse_set(args.set)), args.out or (
+        f"{out}_quick" if args.quick else out)  # fmt: skip
 
 
 def benchmark_command(args: argparse.Namespace) -> int:
     from experiments.benchmark import QUICK, BenchmarkConfig, benchmark
     from experiments.benchmark_report import summary_table
 
-    shorthands = {"backend": args.backend, "address": args.address}
-    overrides = (QUICK if args.quick else {}) | {k: v for k, v in shorthands.items() if v is not None}
-    cfg = settings.apply({"benchmark": BenchmarkConfig()}, overrides | settings.parse_set(args.set))["benchmark"]
-    out = args.out or ("results/benchmark_quick" if args.quick else "results/benchmark")
+    tree, out = unit_study(args, {"benchmark": BenchmarkConfig()}, QUICK, "results/benchmark")
+    cfg = tree["benchmark"]
     t0 = time.perf_counter()
     result = benchmark(out, cfg)
     print(summary_table(result))
@@ -341,17 +346,15 @@ def benchmark_command(args: argparse.Namespace) -> int:
 
 #: ``odor-marl study memory --quick``: one task, two seeds at toy sizes.
 QUICK_MEMORY = {"tasks": ["search_lateral_v0"], "seeds": 2, "teacher_trials": 6, "n_rules": 4, "episodes": 8,
-                "worlds": 4, "calibration_trials": 8, "cem_trials": 8, "cem_iterations": 1, "cem_population": 4,
-                "cem_elite": 2, "test_trials": 10}  # fmt: skip
+                "worlds": 4, "warmup_updates": 20, "calibration_trials": 8, "cem_trials": 8, "cem_iterations": 1,
+                "cem_population": 4, "cem_elite": 2, "test_trials": 10}  # fmt: skip
 
 
 def memory_command(args: argparse.Namespace) -> int:
     from experiments.memory import MemoryConfig, memory_study
 
-    shorthands = {"backend": args.backend, "address": args.address}
-    overrides = (QUICK_MEMORY if args.quick else {}) | {k: v for k, v in shorthands.items() if v is not None}
-    cfg = settings.apply({"memory": MemoryConfig()}, overrides | settings.parse_set(args.set))["memory"]
-    out = args.out or ("results/memory_quick" if args.quick else "results/memory")
+    tree, out = unit_study(args, {"memory": MemoryConfig()}, QUICK_MEMORY, "results/memory")
+    cfg = tree["memory"]
     t0 = time.perf_counter()
     memory_study(out, cfg)
     print((Path(out) / "report.md").read_text())

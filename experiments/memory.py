@@ -27,6 +27,7 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
+import torch
 
 from baselines.surge_cast import MemorySurgeCast
 from experiments import tuning
@@ -66,9 +67,11 @@ CEM_SPREAD = 0.3
 @dataclass(frozen=True)
 class MemoryConfig:
     """The tasks and ``seeds``; each unit's sizes: teacher data, the actor's rules, RL ``episodes`` (``worlds``
-    at once, ``updates_per_step``), the CEM (``cem_iterations`` generations of ``cem_population``, the best
-    ``cem_elite`` refit, on ``cem_trials`` calibration trials), the test trials; ``benchmark``: the folder of
-    an ``odor-marl benchmark`` run, whose blind ceilings and baselines the report sets beside the actors."""
+    at once, ``updates_per_step``; the warm-up arm's critic learns alone for ``warmup_updates``, a third to
+    a half of the default budget's updates, where the paper world's warm-up was 3,000 of ~11,700), the CEM
+    (``cem_iterations`` generations of ``cem_population``, the best ``cem_elite`` refit, on ``cem_trials``
+    calibration trials), the test trials; ``benchmark``: the folder of an ``odor-marl benchmark`` run, whose
+    blind ceilings and baselines the report sets beside the actors."""
 
     tasks: tuple[str, ...] = SUITE
     seeds: int = 5
@@ -77,6 +80,7 @@ class MemoryConfig:
     episodes: int = 200
     worlds: int = 4
     updates_per_step: int = 1
+    warmup_updates: int = 1000
     calibration_trials: int = 200
     cem_trials: int = 100
     cem_iterations: int = 8
@@ -95,7 +99,7 @@ class MemoryConfig:
                 raise ValueError(f"tasks: {name!r} is the reference task; memory actors train on {list(SUITE)}")
         check_int("seeds", self.seeds, 1, 100)
         for name in ("teacher_trials", "n_rules", "episodes", "worlds", "updates_per_step", "calibration_trials",
-                     "cem_trials", "cem_population", "cem_elite"):  # fmt: skip
+                     "cem_trials", "cem_population", "cem_elite", "warmup_updates"):  # fmt: skip
             check_int(name, getattr(self, name), 1, 10**6)
         check_int("cem_iterations", self.cem_iterations, 0, 10**4)
         check_int("test_trials", self.test_trials, 1, CALIBRATION_FIRST)
@@ -162,8 +166,10 @@ def actor_config(env: SearchConfig, n_rules: int) -> MCOTSKConfig:
                         action_model="wind")  # fmt: skip
 
 
-def grid_actor(env: SearchConfig, n_rules: int) -> MCOTSK:
-    """The RL-only arm's start: the authors' grid initialisation over the inputs' working ranges."""
+def grid_actor(env: SearchConfig, n_rules: int, seed: int) -> MCOTSK:
+    """The RL-only arm's start: the authors' grid initialisation over the inputs' working ranges; its random
+    consequents and omega drawn from ``seed`` alone (not from whatever ran before)."""
+    torch.manual_seed(seed)
     ranges = {"C_t": (0.0, 20.0), "t_since": (0.0, env.memory_horizon), "travel_up": (-10.0, 10.0),
               "travel_cross": (-10.0, 10.0), "C_trace": (0.0, 20.0), "cos_rel": (-1.0, 1.0), "sin_rel": (-1.0, 1.0)}
     bounds = [ranges.get(n, (0.0, 20.0) if n.endswith("_C") else (-20.0, 20.0)) for n in feature_names(env)]
@@ -201,8 +207,8 @@ def arms(clone: MCOTSK, train_env: SearchConfig, test: SearchConfig, cfg: Memory
          seed: int) -> tuple[dict[str, MCOTSK], list[dict]]:  # fmt: skip
     """Every learned arm's actor, and the CEM's history."""
     out = {"bc": clone, "bc + ddpg": train(clone, train_env, cfg, seed, DDPGConfig()),
-           "bc + ddpg (warm-up)": train(clone, train_env, cfg, seed, DDPGConfig(actor_delay=3000)),
-           "rl only": train(grid_actor(train_env, cfg.n_rules), train_env, cfg, seed, DDPGConfig())}  # fmt: skip
+           "bc + ddpg (warm-up)": train(clone, train_env, cfg, seed, DDPGConfig(actor_delay=cfg.warmup_updates)),
+           "rl only": train(grid_actor(train_env, cfg.n_rules, seed), train_env, cfg, seed, DDPGConfig())}  # fmt: skip
     if train_env.n_robots > 1:
         out["bc + maddpg"] = train(clone, train_env, cfg, seed, DDPGConfig(), "maddpg")
     out["cem"], history = cem(clone, test, cfg, seed)

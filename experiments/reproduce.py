@@ -3,7 +3,7 @@
 Per seed, in a world (``paper``: the paper's literal settings; ``paper_calibrated``: the wind meander
 calibrated so that the teacher reaches the paper's ~85 %): teacher data (50 trials of the teacher in the
 training env) -> supervised MCOTSK -> DDPG for 360 episodes with a snapshot every 20 -> the RL-only arm
-with the same budget -> the Monte Carlo test of the 21 models (teacher; snapshots 0, 20, ..., 360;
+with the same budget -> the Monte Carlo test of the models (teacher; snapshots 0, 20, ..., 360;
 RL-only) and the odour-blind Upwind null model in the test env, 200 trials each, common random numbers.
 Protocol seed s collects teacher data on trials s * 50, ... and tests on trials s * 200, ..., so seeds see
 disjoint data and test sets (``odor_marl.seeds``: training and calibration trials are disjoint too).
@@ -118,7 +118,7 @@ class Stage:
 
 
 def run_seed(out: Path, seed: int, tree: Tree, log: Callable[[str], None] = print) -> dict:
-    """All stages for one seed; returns the metrics of the 21 models and Upwind, and their per-trial
+    """All stages for one seed; returns the metrics of every evaluated model, and their per-trial
     successes (``outcomes``)."""
     tree = {**tree, "supervised": replace(tree["supervised"], seed=seed), "train": replace(tree["train"], seed=seed)}
     train_env, test_env = envs(tree)

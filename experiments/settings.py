@@ -12,7 +12,7 @@ from __future__ import annotations
 import dataclasses
 from typing import Any
 
-from odor_marl.checks import load_yaml
+from odor_marl.checks import did_you_mean, load_yaml
 from odor_marl.config import SearchConfig, make_config
 from odor_marl.plume.config import PlumeConfig
 
@@ -47,12 +47,14 @@ def apply(tree: Tree, overrides: dict[str, Any]) -> Tree:
             if section not in tree:
                 raise ValueError(f"--set {key}: no section {section!r}; sections are {sorted(tree)}")
             if name not in fields[section]:
-                raise ValueError(f"--set {key}: {section} has no field {name!r}; its fields: {sorted(fields[section])}")
+                raise ValueError(f"--set {key}: {section} has no field {name!r}{did_you_mean(name, fields[section])}; "
+                                 f"its fields: {sorted(fields[section])}")  # fmt: skip
         else:
             owners = [s for s in tree if name in fields[s]]
             if not owners:
-                known = sorted(f"{s}.{f}" for s in tree for f in fields[s])
-                raise ValueError(f"--set {key}: unknown setting; settings are {known}")
+                known = sorted({f for s in tree for f in fields[s]})
+                hint = did_you_mean(name, known) or f"; the sections are {sorted(tree)} ({len(known)} settings)"
+                raise ValueError(f"--set {key}: unknown setting{hint}")
             if len(owners) > 1:
                 raise ValueError(f"--set {key} is ambiguous: say {' or '.join(f'{s}.{name}' for s in owners)}")
             section = owners[0]

@@ -22,7 +22,11 @@ def run_units(fn: Callable[..., Any], units: Sequence[tuple], backend: str = "se
     if backend not in BACKENDS:
         raise ValueError(f"backend = {backend!r} is not one of {list(BACKENDS)}")
     if backend == "sequential":
-        return {u: fn(*u) for u in tqdm(units, desc="units", disable=None)}
+        done = {}
+        for u in tqdm(units, desc="units", disable=None):
+            done[u] = fn(*u)
+            log(f"{label(u)}: done ({len(done)}/{len(units)})")
+        return done
     try:
         import ray
     except ImportError:

@@ -99,3 +99,11 @@ def coerce_numbers(config) -> None:
                 object.__setattr__(config, f.name, int(value))
             except ValueError:
                 pass
+
+
+def did_you_mean(name: str, choices) -> str:
+    """" (did you mean 'x'?)" for the closest of ``choices`` to ``name``, or ""."""
+    import difflib
+
+    close = difflib.get_close_matches(str(name), [str(c) for c in choices], n=1, cutoff=0.6)
+    return f" (did you mean {close[0]!r}?)" if close else ""

@@ -14,7 +14,15 @@ from pathlib import Path
 from typing import Any
 
 from odor_marl.actions import LEVY_BOUNDS
-from odor_marl.checks import check_bool, check_choice, check_int, check_number, coerce_numbers, load_yaml
+from odor_marl.checks import (
+    check_bool,
+    check_choice,
+    check_int,
+    check_number,
+    coerce_numbers,
+    did_you_mean,
+    load_yaml,  # fmt: skip
+)
 from odor_marl.plume.config import PlumeConfig, steps
 from odor_marl.plume.factory import plume_class
 from odor_marl.seeds import TEST_OFFSET
@@ -281,9 +289,8 @@ def make_config(config: str | Path | SearchConfig | dict | None = "paper", _base
             raise ValueError(f"config file {path} must hold a mapping of fields, got {type(data).__name__}")
         base = _from_dict(data, (*_bases, str(path.resolve())))
     else:
-        raise ValueError(
-            f"config {config!r} is not a preset ({sorted(PRESETS)}), a SearchConfig, a dict or a .json/.yaml path"
-        )
+        raise ValueError(f"config {config!r} is not a preset{did_you_mean(config, PRESETS)} ({sorted(PRESETS)}), a "
+                         "SearchConfig, a dict or a .json/.yaml path")  # fmt: skip
     return _apply(base, overrides)
 
 
@@ -304,8 +311,9 @@ def _apply(base: SearchConfig, overrides: dict[str, Any]) -> SearchConfig:
         elif key in _PLUME_FIELDS:
             plume[key] = value
         else:
-            raise ValueError(f"unknown config field {key!r}; SearchConfig fields: {sorted(_SEARCH_FIELDS)}; "
-                             f"PlumeConfig fields: {sorted(_PLUME_FIELDS)}")  # fmt: skip
+            raise ValueError(f"unknown config field {key!r}{did_you_mean(key, _SEARCH_FIELDS | _PLUME_FIELDS)}; "
+                             f"SearchConfig fields: {sorted(_SEARCH_FIELDS)}; PlumeConfig fields: "
+                             f"{sorted(_PLUME_FIELDS)}")  # fmt: skip
     if "n_robots" in search and "n_neighbours" not in search:  # the neighbour count follows fewer robots down
         k = min(base.n_neighbours, int(search["n_robots"]) - 1) if isinstance(search["n_robots"], int) else None
         if k is not None and k != base.n_neighbours:

@@ -168,3 +168,22 @@ def test_a_copied_env_or_core_continues_the_episode_exactly():
         if not env.agents:
             break
     assert odor_marl.__version__
+
+
+def test_the_command_line_starts_without_the_library():
+    """--help and usage errors need neither torch nor numba nor the library: the parser's copies of the noise
+    integrations and default policies match their sources."""
+    import subprocess
+    import sys
+
+    from baselines import CONTROLLERS
+    from experiments import cli
+    from odor_marl.plume.config import NOISE_INTEGRATIONS, PlumeConfig
+
+    assert cli.NOISE_INTEGRATIONS == NOISE_INTEGRATIONS and cli.NOISE_DEFAULT == PlumeConfig.noise_integration
+    assert set(cli.DEFAULT_POLICIES) <= set(CONTROLLERS)
+    code = ("import sys; from experiments import cli\n"
+            "try:\n    cli.build_parser().parse_args(['--help'])\nexcept SystemExit:\n    pass\n"
+            "print(sorted(m for m in ('torch', 'numba', 'odor_marl', 'matplotlib', 'scipy') if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip().splitlines()[-1] == "[]"

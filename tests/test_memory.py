@@ -197,3 +197,20 @@ def test_numbers_in_exponent_notation_are_numbers_everywhere(tmp_path):
     assert make_config("paper", success_radius="1.5").success_radius == 1.5  # a string from JSON or Python
     with pytest.raises(ValueError, match="success_radius"):
         make_config("paper", success_radius="wide")
+
+
+def test_the_warm_up_arm_trains_its_actor_within_the_budget(tmp_path):
+    """With a warm-up shorter than the run the warm-up arm's actor moves off its clone (the study's first run
+    had a warm-up longer than its whole budget, and that arm was the clone)."""
+    from experiments.commands import QUICK_MEMORY
+    from experiments.memory import MemoryConfig, memory_study
+
+    cfg = MemoryConfig(**{**QUICK_MEMORY, "seeds": 1, "benchmark": str(tmp_path / "none")})
+    memory_study(tmp_path, cfg, log=lambda _: None)
+    import torch
+
+    from mcofis.model import MCOTSK
+
+    actors = tmp_path / "search_lateral_v0" / "seed_0" / "actors"
+    clone, warm = MCOTSK.load(actors / "bc.pt"), MCOTSK.load(actors / "bc___ddpg__warm_up.pt")
+    assert not torch.equal(clone.consequent, warm.consequent)

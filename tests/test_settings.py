@@ -41,3 +41,17 @@ def test_set_refuses_unknown_and_ambiguous_keys():
         apply(tree, {"rho": 2.0})
     with pytest.raises(ValueError, match="key=value"):
         parse_set(["rho"])
+
+
+def test_unknown_names_get_a_did_you_mean():
+    from experiments.commands import policy
+    from odor_marl.config import make_config
+
+    with pytest.raises(ValueError, match=r"unknown setting \(did you mean 'noise_gain'\?\)"):
+        apply({"search": make_config("paper")}, {"noise_gian": 2})
+    with pytest.raises(ValueError, match=r"did you mean 'paper_test'\?"):
+        make_config("papr_test")
+    with pytest.raises(ValueError, match=r"did you mean 'upwind'\?"):
+        policy("upwnd")
+    with pytest.raises(ValueError, match=r"the sections are \['search'\]"):
+        apply({"search": make_config("paper")}, {"zzzzz": 2})

@@ -191,6 +191,20 @@ class PuffSet:
         return (gy * amp[:, None]).T @ gx
 
 
+@numba.njit(cache=True, inline="always")
+def _add_puff(data: np.ndarray, b: int, i: int, x: float, y: float, amount: float, cutoff: float, per_source: bool,
+              out: np.ndarray) -> None:  # fmt: skip
+    """Add puff i of world b's contribution at (x, y) on z = 0 to ``out`` (K,) (or its first entry), the numpy
+    reference's expressions; nothing where its exponent is <= ``cutoff``."""
+    r_sq = data[3, b, i]
+    d_sq = (data[0, b, i] - x) ** 2 + (data[1, b, i] - y) ** 2
+    d_sq += data[2, b, i] ** 2
+    expo = d_sq / (-2.0 * r_sq)
+    if expo > cutoff:
+        j = int(data[4, b, i]) if per_source else 0
+        out[j] += amount / (_TWO_PI_POW_1_5 * r_sq**1.5) * np.exp(expo)
+
+
 @numba.njit(cache=True)
 def _concentration_compiled(data: np.ndarray, n_live: np.ndarray, qx: np.ndarray, qy: np.ndarray, amount: float,
                             cutoff: float, per_source: bool, out: np.ndarray) -> None:  # fmt: skip
@@ -199,13 +213,7 @@ def _concentration_compiled(data: np.ndarray, n_live: np.ndarray, qx: np.ndarray
     for b in range(qx.shape[0]):
         for q in range(qx.shape[1]):
             for i in range(n_live[b]):
-                r_sq = data[3, b, i]
-                d_sq = (data[0, b, i] - qx[b, q]) ** 2 + (data[1, b, i] - qy[b, q]) ** 2
-                d_sq += data[2, b, i] ** 2
-                expo = d_sq / (-2.0 * r_sq)
-                if expo > cutoff:
-                    j = int(data[4, b, i]) if per_source else 0
-                    out[b, q, j] += amount / (_TWO_PI_POW_1_5 * r_sq**1.5) * np.exp(expo)
+                _add_puff(data, b, i, qx[b, q], qy[b, q], amount, cutoff, per_source, out[b, q])
 
 
 @numba.njit(cache=True)
@@ -261,11 +269,4 @@ def _concentration_indexed(data: np.ndarray, n_live: np.ndarray, qx: np.ndarray,
                     w -= 1
                 buf[w + 1] = v
             for t in range(m):
-                i = buf[t]
-                r_sq = data[3, b, i]
-                d_sq = (data[0, b, i] - qx[b, q]) ** 2 + (data[1, b, i] - qy[b, q]) ** 2
-                d_sq += data[2, b, i] ** 2
-                expo = d_sq / (-2.0 * r_sq)
-                if expo > cutoff:
-                    j = int(data[4, b, i]) if per_source else 0
-                    out[b, q, j] += amount / (_TWO_PI_POW_1_5 * r_sq**1.5) * np.exp(expo)
+                _add_puff(data, b, buf[t], qx[b, q], qy[b, q], amount, cutoff, per_source, out[b, q])
