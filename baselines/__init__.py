@@ -4,6 +4,7 @@ Every controller follows ``odor_marl.controllers.Controller``: what the robots s
 for B worlds x N robots at once.
 """
 
+from odor_marl import numerics  # isort: skip  (first: pins the numeric code paths before numpy and torch load)
 from baselines.chemotaxis import Chemotaxis
 from baselines.fuzzy_levy_taxis import FuzzyLevyTaxis
 from baselines.levy_walk import LevyWalk
@@ -22,5 +23,7 @@ CONTROLLERS = {
     "upwind": Upwind,
     "straight": Straight,
 }
+
+numerics.warn_if_unpinned()
 
 __all__ = ["CONTROLLERS", "Chemotaxis", "FuzzyLevyTaxis", "LevyWalk", "RandomWalk", "Straight", "SurgeCast", "Upwind"]

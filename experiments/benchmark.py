@@ -36,6 +36,7 @@ from experiments import tuning
 from experiments.judging import BLIND, blind_policies, ceiling, masked, odour_share, search_blind
 from experiments.reproduce import Stage
 from experiments.units import BACKENDS, run_units
+from odor_marl import numerics
 from odor_marl.checks import check_choice, check_int, check_number, coerce_numbers
 from odor_marl.config import SearchConfig, make_config
 from odor_marl.controllers import Controller, OdourBlind
@@ -195,7 +196,7 @@ def benchmark(out: str | Path, cfg: BenchmarkConfig, log=print) -> dict:
     from experiments.benchmark_report import write_report
 
     out = Path(out)
-    write_json(out / "config.json", {"benchmark": asdict(cfg)})
+    write_json(out / "config.json", {"benchmark": asdict(cfg), "numerics": numerics.record()})
     units = run_units(run_task, [(str(out), cfg, name) for name in cfg.tasks], cfg.backend, cfg.address,
                       label=lambda a: f"task {a[2]}", log=log)  # fmt: skip
     result = json.loads(json.dumps({"config": asdict(cfg), "tasks": {n: units[(str(out), cfg, n)] for n in cfg.tasks}}))

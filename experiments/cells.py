@@ -14,6 +14,7 @@ import numpy as np
 from tqdm.auto import tqdm
 
 from experiments.judging import BLIND, ceiling, masked, odour_share
+from odor_marl import numerics
 from odor_marl.config import SearchConfig
 from odor_marl.controllers import Controller, OdourBlind
 from odor_marl.evaluation import record_batches, run_trials, wilson_interval
@@ -64,18 +65,41 @@ def evaluate_cell(config: SearchConfig, policies: dict[str, Controller], trials:
     return out
 
 
+def valid_cell(cell, policies: list[str], trials: int) -> bool:
+    """Whether a cached cell is what ``evaluate_cell`` writes for these policies and trials: per policy
+    ``trials`` outcomes of 0 or 1 whose mean is its success rate, a Wilson interval around it, an odour
+    share in [-1, 1]; a cell edited by hand or damaged is recomputed rather than reported."""
+    try:
+        if not isinstance(cell.get("config"), dict) or cell["trials"] != trials:
+            return False
+        for name in policies:
+            p = cell["policies"][name]
+            wins = np.asarray(p["outcomes"], float)
+            rate, (lo, hi) = float(p["success_rate"]), (float(x) for x in p["success_ci"])
+            if wins.shape != (trials,) or not np.isin(wins, (0.0, 1.0)).all() or rate != wins.mean():
+                return False
+            if not (0.0 <= lo <= rate <= hi <= 1.0) or not -1.0 <= float(p["odour_share"]) <= 1.0:
+                return False
+        return 0.0 <= float(cell["blind_ceiling"]["success"]) <= 1.0
+    except (KeyError, TypeError, ValueError, AttributeError):
+        return False
+
+
 def run_cells(path: str | Path, settings: dict, cells: dict[str, SearchConfig], policies: dict[str, Controller],
               trials: int, first_trial: int, progress: bool = True) -> dict[str, dict]:  # fmt: skip
     """``evaluate_cell`` for every cell, saved to ``path`` after each one; a rerun with the same
     ``settings`` (plain data) and controllers skips the cells already there with the same world, so an
     interrupted study resumes and a changed one recomputes what changed."""
     path = Path(path)
-    settings = json.loads(json.dumps({**settings, "policies": list(policies), "judged": True}))
+    settings = json.loads(json.dumps({**settings, "policies": list(policies), "judged": True,
+                                      "numerics": numerics.record()}))  # fmt: skip
     done: dict[str, dict] = {}
-    if path.exists():
-        saved = json.loads(path.read_text())
-        if saved.get("settings") == settings:
-            done = saved["cells"]
+    try:
+        saved = json.loads(path.read_text()) if path.exists() else None
+    except ValueError:  # a damaged cache is recomputed
+        saved = None
+    if isinstance(saved, dict) and saved.get("settings") == settings and isinstance(saved.get("cells"), dict):
+        done = {k: v for k, v in saved["cells"].items() if valid_cell(v, list(policies), trials)}
     for label, config in tqdm(cells.items(), desc="cells", disable=None if progress else True):
         if label not in done or done[label]["config"] != json.loads(json.dumps(config.to_dict())):
             done[label] = {"config": config.to_dict(), **evaluate_cell(config, policies, trials, first_trial)}

@@ -16,6 +16,27 @@ NOISE_INTEGRATIONS, NOISE_DEFAULT = ("dt", "sqrt_dt"), "dt"
 DEFAULT_POLICIES = ("teacher", "upwind", "straight", "surge_cast", "chemotaxis", "levy_walk", "random_walk")
 
 
+def _seed(text: str) -> int:
+    """An argparse type: a seed in [0, 2**62), the range every random stream accepts."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+    if not 0 <= value < 2**62:
+        raise argparse.ArgumentTypeError(f"{value} is outside [0, 2**62)")
+    return value
+
+
+def _gif_seconds(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not 0.0 <= value <= 600.0:
+        raise argparse.ArgumentTypeError(f"{value} s is outside [0, 600]")
+    return value
+
+
 def _config_options(p: argparse.ArgumentParser, default: str | None, sections: str) -> None:
     if default is not None:
         p.add_argument("--config", default=default, help="preset name or YAML/JSON file (default: %(default)s)")
@@ -34,10 +55,11 @@ def _unit_options(p: argparse.ArgumentParser, out: str, quick: str) -> None:
 def _plume_parser(sub) -> None:
     p = sub.add_parser("plume", help="render a plume snapshot (PNG, like the paper's Figure 2) and a GIF")
     p.add_argument("--out", default="results/plume", help="output folder (default: %(default)s)")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=_seed, default=0, help="plume seed (default: %(default)s)")
     p.add_argument("--noise", choices=NOISE_INTEGRATIONS, default=NOISE_DEFAULT,
                    help="corner-noise integration (default: %(default)s)")  # fmt: skip
-    p.add_argument("--gif-seconds", type=float, default=30.0, help="length of the GIF, 0 for none")
+    p.add_argument("--gif-seconds", type=_gif_seconds, default=30.0,
+                   help="length of the GIF (s, 0-600; 0: none; default: %(default)s)")  # fmt: skip
     _config_options(p, None, "PlumeConfig")
     p.set_defaults(func="plume")
     k = sub.add_parser("plume-bank", help="simulate M plume realisations x T robot steps once and store them")
@@ -45,12 +67,12 @@ def _plume_parser(sub) -> None:
     _config_options(k, "paper", "SearchConfig/PlumeConfig")
     k.add_argument("--realisations", type=int, default=100, help="M (default: %(default)s)")
     k.add_argument("--steps", type=int, default=None, help="T robot steps each (default: the config's max_steps)")
-    k.add_argument("--first-seed", type=int, default=None,
+    k.add_argument("--first-seed", type=_seed, default=None,
                    help="plume seed of realisation 0 (default: the config's seed_offset)")  # fmt: skip
     k.set_defaults(func="plume_bank")
     e = sub.add_parser("episode", help="run one episode with random actions and write it as a GIF or MP4")
     _config_options(e, "paper", "SearchConfig/PlumeConfig")
-    e.add_argument("--seed", type=int, default=0)
+    e.add_argument("--seed", type=_seed, default=0, help="episode seed (default: %(default)s)")
     e.add_argument("--out", default="results/episode.gif", help=".gif or .mp4 (default: %(default)s)")
     e.set_defaults(func="episode")
 
@@ -59,29 +81,30 @@ def _controller_parsers(sub) -> None:
     v = sub.add_parser("evaluate", help="Monte Carlo test of controllers with common random numbers")
     _config_options(v, "paper_test", "SearchConfig/PlumeConfig")
     v.add_argument("--policies", nargs="+", default=list(DEFAULT_POLICIES),
-                   help="controller names or saved actors (.pt)")  # fmt: skip
-    v.add_argument("--trials", type=int, default=200)
-    v.add_argument("--seed", type=int, default=0)
-    v.add_argument("--out", default="results/evaluate")
+                   help=f"controller names or saved actors (.pt) (default: {' '.join(DEFAULT_POLICIES)})")  # fmt: skip
+    v.add_argument("--trials", type=int, default=200, help="Monte Carlo trials per policy (default: %(default)s)")
+    v.add_argument("--seed", type=_seed, default=0, help="episode seed of the first trial (default: %(default)s)")
+    v.add_argument("--out", default="results/evaluate", help="output folder (default: %(default)s)")
+    v.add_argument("--overwrite", action="store_true", help="replace an evaluation already in --out")
     v.add_argument("--ceiling-trials", type=int, default=200,
                    help="calibration trials on which the blind ceiling's constant policies are chosen (0: Straight, "
                    "Upwind and the masked policies only; default %(default)s)")  # fmt: skip
     v.set_defaults(func="evaluate_command")
     c = sub.add_parser("collect", help="teacher data: state-action pairs {C_t, dC_t, alpha, beta, mu} to .npz")
     _config_options(c, "paper", "SearchConfig/PlumeConfig")
-    c.add_argument("--policy", default="teacher")
-    c.add_argument("--trials", type=int, default=50)
-    c.add_argument("--seed", type=int, default=0)
-    c.add_argument("--out", default="results/teacher_data.npz")
+    c.add_argument("--policy", default="teacher", help="the controller to record (default: %(default)s)")
+    c.add_argument("--trials", type=int, default=50, help="episodes (default: %(default)s)")
+    c.add_argument("--seed", type=_seed, default=0, help="episode seed of the first trial (default: %(default)s)")
+    c.add_argument("--out", default="results/teacher_data.npz", help="the pairs' .npz (default: %(default)s)")
     c.set_defaults(func="collect")
 
 
 def _learning_parsers(sub) -> None:
     b = sub.add_parser("bc", help="behaviour-clone an MCOTSK from teacher data (supervised stage)")
-    b.add_argument("--data", default="results/teacher_data.npz")
+    b.add_argument("--data", default="results/teacher_data.npz", help="teacher pairs (default: %(default)s)")
     b.add_argument("--rules", type=int, default=None, help="shorthand for --set n_rules=N (default 10)")
-    b.add_argument("--seed", type=int, default=None, help="shorthand for --set supervised.seed=S (default 0)")
-    b.add_argument("--out", default="results/bc")
+    b.add_argument("--seed", type=_seed, default=None, help="shorthand for --set supervised.seed=S (default 0)")
+    b.add_argument("--out", default="results/bc", help="output folder (default: %(default)s)")
     _config_options(b, None, "MCOTSKConfig (model.*) or SupervisedConfig (supervised.*)")
     b.set_defaults(func="bc")
     t = sub.add_parser("train", help="the reinforced stage: DDPG from a (behaviour-cloned) actor, or RL only")
@@ -91,11 +114,11 @@ def _learning_parsers(sub) -> None:
     t.add_argument("--sharing", choices=("shared", "per_agent"), default=None, help="shorthand (default shared)")
     t.add_argument("--rho", type=float, default=None, help="soft-update rho (paper 0.9; authors' code 0.99)")
     t.add_argument("--fresh-plume", action="store_true", help="a new plume every episode (reuse_plume=false)")
-    t.add_argument("--seed", type=int, default=None, help="shorthand for --set train.seed=S (default 0)")
-    t.add_argument("--out", default="results/train")
+    t.add_argument("--seed", type=_seed, default=None, help="shorthand for --set train.seed=S (default 0)")
+    t.add_argument("--out", default="results/train", help="output folder (default: %(default)s)")
     t.add_argument("--resume", action="store_true", help="continue the run in --out (a larger --episodes extends it)")
     t.add_argument("--overwrite", action="store_true", help="delete a run already in --out and start afresh")
-    t.add_argument("--tensorboard", action="store_true")
+    t.add_argument("--tensorboard", action="store_true", help="also write TensorBoard scalars")
     t.set_defaults(func="train_command")
     r = sub.add_parser("rules", help="print an actor's rule base in physical units and plot its memberships")
     r.add_argument("actor", help="a saved MCOTSK (.pt)")
@@ -157,6 +180,8 @@ def _study_parsers(sub) -> None:
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="odor-marl", description=__doc__.split("\n")[0])
     parser.add_argument("--debug", action="store_true", help="show the traceback of an error")
+    parser.add_argument("--allow-import", action="store_true",
+                        help="let a plume model be a 'module:Class' path (importing it runs its code)")  # fmt: skip
     parser.add_argument("--threads", type=int, default=1,
                         help="threads for torch's models and the plume's worlds (default 1; see README)")  # fmt: skip
     sub = parser.add_subparsers(dest="command", required=True)
@@ -177,10 +202,16 @@ def user_errors() -> tuple[type[BaseException], ...]:
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)  # --help and usage errors end here, before the library loads
     try:
+        from odor_marl import numerics  # first: it pins numpy's, torch's and MKL's code paths before they load
+
+        numerics.pin()
         import numba
         import torch
 
         from experiments import commands
+        from odor_marl.plume import allow_imports
+
+        allow_imports(args.allow_import)
 
         torch.set_num_threads(max(1, args.threads))
         numba.set_num_threads(min(max(1, args.threads), numba.config.NUMBA_NUM_THREADS))  # the plume's worlds

@@ -19,6 +19,7 @@ from mcofis.model import MCOTSK, MCOTSKConfig
 from mcofis.rules import format_rules, loss_response
 from mcofis.supervised import SupervisedConfig, train_supervised
 from mcofis.trainer import TrainConfig
+from odor_marl import numerics
 from odor_marl.checks import did_you_mean
 from odor_marl.config import make_config
 from odor_marl.controllers import OdourBlind
@@ -42,7 +43,7 @@ def plume(args: argparse.Namespace) -> int:
     config = settings.apply({"plume": replace(PlumeConfig(), noise_integration=args.noise)},
                             settings.parse_set(args.set))["plume"]  # fmt: skip
     out = Path(args.out)
-    write_json(out / "config.json", {"seed": args.seed, "plume": config.to_dict()})
+    write_json(out / "config.json", {"seed": args.seed, "plume": config.to_dict(), "numerics": numerics.record()})
     live = FilamentPlume(config)
     t0 = time.perf_counter()
     live.reset(seed=args.seed)
@@ -110,6 +111,8 @@ def evaluate_command(args: argparse.Namespace) -> int:
 
     config = _search(args)
     policies = {name: policy(name) for name in args.policies}
+    if (Path(args.out) / "metrics.json").exists() and not args.overwrite:
+        raise ValueError(f"{args.out} already holds an evaluation (metrics.json); use --overwrite, or another --out")
     first = BENCHMARK_FIRST
     if args.ceiling_trials and args.seed < first + args.ceiling_trials and first < args.seed + args.trials:
         raise ValueError(f"trials {args.seed}..{args.seed + args.trials - 1} overlap the blind ceiling's calibration "

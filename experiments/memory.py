@@ -42,6 +42,7 @@ from mcofis.controller import ActorController
 from mcofis.model import MCOTSK, MCOTSKConfig
 from mcofis.supervised import SupervisedConfig, train_supervised
 from mcofis.trainer import TrainConfig, Trainer
+from odor_marl import numerics
 from odor_marl.checks import check_choice, check_int, coerce_numbers
 from odor_marl.config import SearchConfig, make_config
 from odor_marl.controllers import OdourBlind
@@ -130,7 +131,8 @@ def tune_teacher(out: Path, name: str, cfg: MemoryConfig) -> dict:
     grid; the env's max_turn does not change a controller's headings), cached in ``out/NAME/teacher.json``."""
     path = out / name / "teacher.json"
     key = json.loads(json.dumps({"task": make_config(task(name).test).to_dict(), "trials": cfg.calibration_trials,
-                                 "axes": [TEACHER_AXES, CAST_ANGLES, THRESHOLDS]}))  # fmt: skip
+                                 "axes": [TEACHER_AXES, CAST_ANGLES, THRESHOLDS],
+                                 "numerics": numerics.record()}))  # fmt: skip
     if path.exists() and json.loads(path.read_text()).get("key") == key:
         return json.loads(path.read_text())["teacher"]
     grid, best = teacher_grid(), None
@@ -254,7 +256,7 @@ def memory_study(out: str | Path, cfg: MemoryConfig, log=print) -> dict:
     from experiments.memory_report import summarise_memory, write_memory_report
 
     out = Path(out)
-    write_json(out / "config.json", {"memory": asdict(cfg)})
+    write_json(out / "config.json", {"memory": asdict(cfg), "numerics": numerics.record()})
     for name in cfg.tasks:  # the teachers first, once per task (every unit of the task reads them)
         tune_teacher(out, name, cfg)
     units = [(str(out), cfg, name, s) for name in cfg.tasks for s in range(cfg.seeds)]

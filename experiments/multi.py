@@ -29,6 +29,7 @@ from mcofis.algorithms.ddpg import DDPGConfig
 from mcofis.controller import ActorController
 from mcofis.supervised import SupervisedConfig, train_supervised
 from mcofis.trainer import TrainConfig, Trainer
+from odor_marl import numerics
 from odor_marl.checks import check_choice, check_int, coerce_numbers
 from odor_marl.config import SearchConfig, make_config
 from odor_marl.controllers import OdourBlind
@@ -172,7 +173,7 @@ def multi(out: str | Path, tree: Tree, log=print, reproduction: str | Path | Non
             raise ValueError(f"--reproduction: {reproduction} ran world {saved['reproduce']['world']!r}, this "
                              f"study {cfg.world!r}")  # fmt: skip
         reference = {"summary": json.loads(path.read_text()), "config": saved}
-    write_json(out / "config.json", to_dict(tree))
+    write_json(out / "config.json", {**to_dict(tree), "numerics": numerics.record()})
     units = run_units(out, cfg, tree["ddpg"], log)
     summary = summarise_multi(units, cfg)
     write_outputs(out, summary, cfg, reference)

@@ -83,18 +83,20 @@ def observations(table: dict, pooled: dict, success: dict, first_rl: str) -> lis
     (t_lo, t_hi), (c_lo, c_hi), (f_lo, f_hi) = teacher["ci"], clone["difference_ci"], final["ci"]
     out = [
         _observation("the teacher succeeds in ~85 % of the trials", f"{100 * teacher['rate']:.1f} %",
-                     f"pooled Wilson 95 % CI {100 * t_lo:.1f}-{100 * t_hi:.1f} %; reproduced if it meets 80-90 %",
+                     f"pooled Wilson 95 % CI {100 * t_lo:.1f}-{100 * t_hi:.1f} %; reproduced if the interval "
+                     "overlaps 80-90 %",
                      t_lo <= 0.90 and t_hi >= 0.80),
         _observation("the clone matches the teacher", f"{100 * clone['difference']:+.1f} points",
                      f"paired difference 95 % CI {100 * c_lo:+.1f} to {100 * c_hi:+.1f} points (McNemar p = "
-                     f"{_p(clone['success_p_value'])}); reproduced if within +-5", c_lo >= -0.05 and c_hi <= 0.05),
+                     f"{_p(clone['success_p_value'])}); reproduced if the whole interval lies within +-5",
+                     c_lo >= -0.05 and c_hi <= 0.05),
         _observation(f"success dips early in RL ({first_rl})", f"{100 * dip['difference']:+.1f} points against the "
                      "clone", f"McNemar p = {_p(dip['success_p_value'])}; reproduced if lower with p < 0.05",
                      dip["difference"] < 0 and dip["success_p_value"] < 0.05),
         _observation("supervised + RL exceeds 95 % and the clone", f"{100 * final['rate']:.1f} %, "
                      f"{100 * gain['difference']:+.1f} points over the clone", f"pooled Wilson 95 % CI "
                      f"{100 * f_lo:.1f}-{100 * f_hi:.1f} %; McNemar vs the clone p = {_p(gain['success_p_value'])}; "
-                     "reproduced if >= 95 % and above the clone with p < 0.05",
+                     "reproduced if the rate is >= 95 % and above the clone with p < 0.05",
                      final["rate"] >= 0.95 and gain["difference"] > 0 and gain["success_p_value"] < 0.05),
     ]  # fmt: skip
     if vs_rl["p_value"] is None:
@@ -103,7 +105,8 @@ def observations(table: dict, pooled: dict, success: dict, first_rl: str) -> lis
         half = vs_rl["ci_half"]
         verdict = vs_rl["mean"] > 0 and vs_rl["p_value"] < 0.05 and abs(vs_rl["mean"] - 0.10) <= half
         statistic = (f"mean over seeds, 95 % t-interval +-{100 * half:.1f}, paired t-test p = "
-                     f"{_p(vs_rl['p_value'])}; reproduced if positive, p < 0.05, the interval holds 10")  # fmt: skip
+                     f"{_p(vs_rl['p_value'])}; reproduced if the mean is positive, p < 0.05 and the interval "
+                     "holds +10")  # fmt: skip
     out.append(_observation("supervised + RL is ~10 points above RL only", f"{100 * vs_rl['mean']:+.1f} points",
                             statistic, verdict))  # fmt: skip
     return out

@@ -33,6 +33,7 @@ from mcofis.controller import ActorController
 from mcofis.model import MCOTSK, MCOTSKConfig
 from mcofis.supervised import SupervisedConfig, train_supervised
 from mcofis.trainer import TrainConfig
+from odor_marl import numerics
 from odor_marl.checks import check_choice, check_int, coerce_numbers
 from odor_marl.config import SearchConfig, make_config
 from odor_marl.controllers import OdourBlind
@@ -102,10 +103,12 @@ def snapshot_episodes(train: TrainConfig) -> list[int]:
 
 
 class Stage:
-    """One cached stage of one seed: done when ``stage.json`` holds these settings and the outputs exist."""
+    """One cached stage of one seed: done when ``stage.json`` holds these settings (and the numeric code
+    paths, ``odor_marl.numerics``) and the outputs exist."""
 
     def __init__(self, folder: Path, settings: dict, outputs: list[str]) -> None:
-        self.folder, self.settings, self.outputs = folder, settings, outputs
+        self.settings = json.loads(json.dumps({**settings, "numerics": numerics.record()}))
+        self.folder, self.outputs = folder, outputs
 
     @property
     def done(self) -> bool:
@@ -212,7 +215,7 @@ def reproduce(out: str | Path, seeds: int = 1, tree: Tree | None = None, log: Ca
     out = Path(out)
     train_env, test_env = envs(tree)
     write_json(out / "config.json", {**to_dict(tree), "seeds": list(range(seeds)), "train_env": train_env.to_dict(),
-                                     "test_env": test_env.to_dict()})  # fmt: skip
+                                     "test_env": test_env.to_dict(), "numerics": numerics.record()})  # fmt: skip
     per_seed = {s: run_seed(out / f"seed_{s}", s, tree, log) for s in range(seeds)}
     summary, report = summarise(per_seed, tree, arm_labels(tree))
     write_json(out / "summary.json", summary)

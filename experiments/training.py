@@ -21,6 +21,7 @@ from experiments.figures import plot_losses, plot_rewards
 from mcofis.algorithms.ddpg import DDPGConfig
 from mcofis.model import MCOTSK, MCOTSKConfig, save_actor
 from mcofis.trainer import TrainConfig, Trainer
+from odor_marl import numerics
 from odor_marl.config import SearchConfig
 from odor_marl.io import atomic_path, load_tensors, save_tensors, write_json
 
@@ -70,7 +71,8 @@ def run_training(out: str | Path, search: SearchConfig, actor_path: str | Path |
     (where only ``train.episodes`` may grow: the run is extended). A folder that already holds a run is
     refused unless ``resume`` or ``overwrite`` (which deletes the old run's files first)."""
     out = Path(out)
-    resolved = json.loads(json.dumps(resolved or {"search": search.to_dict(), "actor": str(actor_path)}))
+    resolved = resolved or {"search": search.to_dict(), "actor": str(actor_path)}
+    resolved = json.loads(json.dumps({**resolved, "numerics": numerics.record()}))
     checkpoint = out / "checkpoint.pt"
     torch.manual_seed(train.seed)  # the initial actor of an RL-only run
     trainer = Trainer(initial_actor(actor_path), search, ddpg, train)
@@ -91,7 +93,8 @@ def run_training(out: str | Path, search: SearchConfig, actor_path: str | Path |
         rewards = trainer.run_episodes()
         if trainer.episode in trainer.snapshots:  # snapshots first: a checkpoint never counts a lost one
             _save_snapshots(trainer, out, trainer.episode)
-        save_tensors(checkpoint, CHECKPOINT_FILE, CHECKPOINT_VERSION, {"trainer": trainer.state_dict()})
+        save_tensors(checkpoint, CHECKPOINT_FILE, CHECKPOINT_VERSION, {"trainer": trainer.state_dict(),
+                                                                       "config": resolved})  # fmt: skip
         write_rewards(out, trainer.history, figure=trainer.episode in trainer.snapshots)
         if writer is not None:
             writer.add_scalar("episode_reward", float(rewards.mean()), trainer.episode)
@@ -99,6 +102,9 @@ def run_training(out: str | Path, search: SearchConfig, actor_path: str | Path |
         bar.set_postfix(reward=f"{rewards.mean():.1f}")
     bar.close()
     write_rewards(out, trainer.history)
+    final = trainer.snapshots[trainer.episode]
+    for i, state in enumerate(final):  # the trained actor(s) under a name that needs no episode number
+        save_actor(out / ("actor.pt" if len(final) == 1 else f"actor_robot{i}.pt"), trainer.actors[0].config, state)
     return trainer
 
 
@@ -112,11 +118,32 @@ def _resume(trainer: Trainer, out: Path, resolved: dict) -> None:
     if changed:
         raise ValueError(f"--resume: {out} was trained with other settings ({'; '.join(changed[:5])}); use another "
                          "--out, or --overwrite to start afresh")  # fmt: skip
-    state = load_tensors(checkpoint, CHECKPOINT_FILE, CHECKPOINT_VERSION)["trainer"]
+    payload = load_tensors(checkpoint, CHECKPOINT_FILE, CHECKPOINT_VERSION)
+    changed = differences(payload.get("config", resolved), resolved, ignore={"train.episodes"})
+    if changed:  # a checkpoint copied from another run
+        raise ValueError(f"--resume: {checkpoint} belongs to a run with other settings ({'; '.join(changed[:5])})")
+    state = payload["trainer"]
+    bad = non_finite(state)
+    if bad:
+        raise ValueError(f"--resume: {checkpoint} holds non-finite numbers ({', '.join(bad[:3])}); start afresh "
+                         "with --overwrite")  # fmt: skip
     if state["episode"] > trainer.config.episodes:
         raise ValueError(f"--resume: {out} has already run {state['episode']} episodes, more than "
                          f"episodes = {trainer.config.episodes}")  # fmt: skip
     trainer.load_state_dict(state)
+
+
+def non_finite(tree, prefix: str = "") -> list[str]:
+    """The paths of the tensors, arrays and floats in a nested state that hold NaN or infinity."""
+    if isinstance(tree, dict):
+        return [p for k, v in tree.items() for p in non_finite(v, f"{prefix}{k}.")]
+    if isinstance(tree, list | tuple):
+        return [p for i, v in enumerate(tree) for p in non_finite(v, f"{prefix}{i}.")]
+    if isinstance(tree, torch.Tensor) and tree.is_floating_point():
+        return [] if bool(torch.isfinite(tree).all()) else [prefix.rstrip(".")]
+    if isinstance(tree, np.ndarray) and tree.dtype.kind == "f" or isinstance(tree, float):
+        return [] if np.isfinite(tree).all() else [prefix.rstrip(".")]
+    return []
 
 
 def load_history(out: str | Path) -> dict | None:

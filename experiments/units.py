@@ -2,7 +2,9 @@
 
 A unit is a function call whose result is plain data and which caches itself on disk, so a study resumes
 and gives the same results on either backend. On Ray each unit is a task of one CPU: ``ray.init()``
-starts Ray on this machine, or ``address`` joins a running cluster (``ray start --head`` ...).
+starts Ray on this machine, or ``address`` joins a running cluster (``ray start --head`` ...). Its
+workers get the pinned numeric code paths of ``odor_marl.numerics`` (or the opt-out) in their
+environment before they start, so a cluster of other CPUs gives the sequential run's numbers.
 """
 
 from __future__ import annotations
@@ -31,7 +33,11 @@ def run_units(fn: Callable[..., Any], units: Sequence[tuple], backend: str = "se
         import ray
     except ImportError:
         raise ValueError("backend = 'ray' needs the ray extra: pip install 'odor-marl[ray]'") from None
-    ray.init(address=address, ignore_reinit_error=True, include_dashboard=False, log_to_driver=False)
+    from odor_marl import numerics
+
+    env_vars = numerics.settings() if numerics.pinned() else {numerics.OPT_OUT: "1"}
+    ray.init(address=address, ignore_reinit_error=True, include_dashboard=False, log_to_driver=False,
+             runtime_env={"env_vars": env_vars})  # fmt: skip
     remote = ray.remote(num_cpus=1)(fn)
     futures = {remote.remote(*u): u for u in units}
     done, pending = {}, list(futures)

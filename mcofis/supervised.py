@@ -91,6 +91,9 @@ def train_supervised(
             since += 1
             if since >= config.patience:
                 break
+    if best_state is None:
+        raise FloatingPointError(f"behaviour cloning diverged: the validation MSE was never finite (lr = {config.lr}, "
+                                 f"weight_decay = {config.weight_decay}); try a smaller lr")  # fmt: skip
     model.load_state_dict(best_state)
     model.eval()
     history["config"] = asdict(config)

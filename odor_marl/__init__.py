@@ -1,5 +1,9 @@
 """odor-marl: robotic odour-source search in a filament plume, for one robot or many."""
 
+from odor_marl import numerics
+
+numerics.pin()  # before numpy, numba and torch load: the same numbers on any x86-64 CPU
+
 import gymnasium
 
 from odor_marl.config import PRESETS, SearchConfig, make_config
@@ -25,6 +29,8 @@ __all__ = [
     "parallel_env",
 ]
 __version__ = "0.1.0"
+
+numerics.warn_if_unpinned()
 
 if "odor_marl/PlumeSearch-v0" not in gymnasium.registry:
     gymnasium.register(id="odor_marl/PlumeSearch-v0", entry_point="odor_marl.gym_env:PlumeSearchEnv")

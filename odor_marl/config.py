@@ -162,8 +162,8 @@ class SearchConfig:
         _check_interval("mu_bounds", self.mu_bounds, 1.0, 100.0, open_low=True)
         _check_interval("alpha_bounds", self.alpha_bounds, 0.0, 1.0)
         _check_interval("beta_bounds", self.beta_bounds, 0.0, 1.0)
-        check_number("levy_min_step", self.levy_min_step, 0.0, low_open=True)
-        check_number("max_step", self.max_step, self.levy_min_step if self.action_model == "levy" else 0.0,
+        check_number("levy_min_step", self.levy_min_step, 0.0, 1000.0, low_open=True)
+        check_number("max_step", self.max_step, self.levy_min_step if self.action_model == "levy" else 0.0, 1000.0,
                      low_open=True)  # fmt: skip
         check_number("max_turn", self.max_turn, 0.0, math.pi)
         if not self.observations:
@@ -305,6 +305,10 @@ def _apply(base: SearchConfig, overrides: dict[str, Any]) -> SearchConfig:
     search, plume = {}, {}
     for key, value in overrides.items():
         if key == "plume" and isinstance(value, dict):
+            for name in value:
+                if name not in _PLUME_FIELDS:
+                    raise ValueError(f"unknown plume field {name!r}{did_you_mean(name, _PLUME_FIELDS)}; PlumeConfig "
+                                     f"fields: {sorted(_PLUME_FIELDS)}")  # fmt: skip
             plume.update(value)
         elif key in _SEARCH_FIELDS:
             search[key] = value

@@ -134,6 +134,7 @@ class SearchCore:
         self.wind[rows] = self.plume.wind_at(self.pos)[rows]
         if self.memory:
             memory_start(self, rows)
+        self._check_finite()  # a damaged plume (a bank with NaN puffs) is refused at reset, not after a step
         self.obs[rows] = observe(self)[rows]
 
     @property

@@ -30,6 +30,7 @@ from odor_marl.config import SearchConfig, make_config
 from odor_marl.controllers import Controller
 from odor_marl.core import FOUND, STATUS, SearchCore
 from odor_marl.io import atomic_path, write_json
+from odor_marl.plume.factory import make_plume
 from odor_marl.plume.protocol import PlumeModel
 from odor_marl.plume.recorded import RecordedPlume
 from odor_marl.plume.tiled import TiledPlume
@@ -95,9 +96,14 @@ class Trials:
 RECORD_BATCH = 200
 
 
-def record_plume(config: SearchConfig, trials: int, seed: int = 0) -> RecordedPlume:
-    """The plume realisations of trials seed, ..., seed + trials - 1, recorded at every robot step."""
-    plume = RecordedPlume(config.plume, trials, config.max_steps, config.step_duration)
+def record_plume(config: SearchConfig, trials: int, seed: int = 0) -> PlumeModel:
+    """The plume of trials seed, ..., seed + trials - 1 in the config's model: the filament model's
+    realisations recorded at every robot step, any other model (``gaussian``, ``bank:PATH``, a registered
+    one) built and reset to those trials."""
+    if config.plume.model in ("filament", "recorded"):
+        plume = RecordedPlume(config.plume, trials, config.max_steps, config.step_duration)
+    else:
+        plume = make_plume(config.plume, trials, config.max_steps, config.step_duration)
     plume.reset(seed=seed + np.arange(trials) + config.seed_offset)
     return plume
 

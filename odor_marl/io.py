@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import errno
 import json
+import shutil
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -38,7 +40,12 @@ def save_tensors(path: str | Path, kind: str, version: int, payload: dict) -> Pa
     import torch
 
     with atomic_path(path) as tmp:
-        torch.save({"kind": kind, "version": version, **payload}, tmp)
+        try:
+            torch.save({"kind": kind, "version": version, **payload}, tmp)
+        except RuntimeError as err:  # torch reports a full disk as "enforce fail ... unexpected pos"
+            free = shutil.disk_usage(tmp.parent).free
+            raise OSError(errno.ENOSPC, f"could not write {path} ({free / 2**20:.0f} MiB free on its disk: "
+                                        f"{str(err).strip().splitlines()[0][:80]})") from None  # fmt: skip
     return Path(path)
 
 

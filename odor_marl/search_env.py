@@ -39,7 +39,8 @@ class OdorSearchEnv(ParallelEnv, EzPickle):
     With ``frozen_agents`` every robot stays in ``agents`` until the episode is over; then each reports
     ``terminated`` if its own outcome is terminal (a source found, the area left, all sources found) and
     every robot reports ``truncated`` if the step limit ended the episode, so that "all terminated or all
-    truncated" (RLlib's convention) always ends it.
+    truncated" (RLlib's convention) always ends it. Without it, the robots that leave at the step limit all
+    report ``truncated`` (one that found a source then also reports ``terminated``), for the same reason.
     """
 
     metadata = {"render_modes": list(RENDER_MODES), "name": "odor_search_v0", "is_parallelizable": True,
@@ -142,6 +143,8 @@ class OdorSearchEnv(ParallelEnv, EzPickle):
             status = self.core.status[0]
             terminated = np.full_like(terminated, over) & (status != TRUNCATED)
             truncated = np.full_like(truncated, over and bool((status == TRUNCATED).any()))
+        elif truncated.any():  # the step limit: a robot that found a source now leaves truncated too
+            truncated = truncated | terminated
         out_obs, out_rew, out_term, out_trunc = {}, {}, {}, {}
         out_info = self._infos(self.agents)
         for agent in self.agents:

@@ -2,7 +2,8 @@
 
     python scripts/bench_mcotsk.py   # ~30 s; needs results/teacher_data.npz (odor-marl collect) for the BC row
 
-Medians of 5 timings; torch on the CPU with its default threads.
+Medians of 5 timings; torch on the CPU with its default threads, on the pinned code paths
+(``odor_marl.numerics``; ``ODOR_MARL_NATIVE_NUMERICS=1`` for each library's own).
 """
 
 from __future__ import annotations
@@ -11,6 +12,7 @@ import statistics
 import time
 from pathlib import Path
 
+import odor_marl  # noqa: F401  isort: skip  (first: it pins the numeric code paths before numpy and torch load)
 import numpy as np
 import torch
 

@@ -1,10 +1,12 @@
-"""Test-wide settings and helpers: torch runs its small models on one thread (on 2 cores, two intra-op threads
+"""Test-wide settings and helpers: odor_marl is imported first, so the suite runs the pinned numeric code
+paths of every run (``odor_marl.numerics``); torch runs its small models on one thread (on 2 cores, two intra-op threads
 per process oversubscribe the machine as soon as anything else runs; the CLI's ``--threads`` defaults to 1
 for the same reason), and ``load_example`` imports a script of ``examples/`` for the smoke trainings."""
 
 import importlib.util
 from pathlib import Path
 
+import odor_marl  # noqa: F401  isort: skip  (first: it pins numpy's and torch's code paths, odor_marl.numerics)
 import pytest
 import torch
 

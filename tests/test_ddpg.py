@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import shutil
 
 import numpy as np
 import pytest
@@ -168,6 +169,31 @@ def test_train_command_interrupted_and_resumed_equals_one_run(tmp_path, monkeypa
     assert main(["train", "--episodes", "8", "--config", "paper", "--out", str(tmp_path / "cut"), "--resume"]) == 0
     assert main(["train", "--episodes", "8", "--config", "paper", "--out", str(tmp_path / "long")]) == 0
     assert (tmp_path / "cut" / "rewards.csv").read_text() == (tmp_path / "long" / "rewards.csv").read_text()
+    final = MCOTSK.load(tmp_path / "long" / "actor.pt").state_dict()  # the trained actor, under a plain name
+    last = MCOTSK.load(tmp_path / "long" / "snapshots" / "actor_ep0008.pt").state_dict()
+    assert all(torch.equal(final[k], last[k]) for k in last)
+
+
+def test_resume_refuses_a_checkpoint_of_another_run_or_with_non_finite_numbers(tmp_path, capsys):
+    from experiments.cli import main
+    from experiments.training import CHECKPOINT_FILE, CHECKPOINT_VERSION
+    from odor_marl.io import load_tensors, save_tensors
+
+    args = ["train", "--episodes", "2", "--config", "paper"]
+    assert main([*args, "--out", str(tmp_path / "a")]) == 0
+    assert main([*args, "--seed", "1", "--out", str(tmp_path / "b")]) == 0
+    shutil.copy(tmp_path / "b" / "checkpoint.pt", tmp_path / "a" / "checkpoint.pt")  # another seed's, copied
+    capsys.readouterr()
+    assert main([*args, "--out", str(tmp_path / "a"), "--resume"]) == 2
+    assert "train.seed: 1 -> 0" in capsys.readouterr().err
+    payload = load_tensors(tmp_path / "b" / "checkpoint.pt", CHECKPOINT_FILE, CHECKPOINT_VERSION)
+    first = next(iter(payload["trainer"]["snapshots"][0][0]))
+    payload["trainer"]["snapshots"][0][0][first] = payload["trainer"]["snapshots"][0][0][first] * float("nan")
+    save_tensors(tmp_path / "b" / "checkpoint.pt", CHECKPOINT_FILE, CHECKPOINT_VERSION, payload)
+    good = (tmp_path / "b" / "snapshots" / "actor_ep0000.pt").read_bytes()
+    assert main([*args, "--seed", "1", "--episodes", "4", "--out", str(tmp_path / "b"), "--resume"]) == 2
+    assert "non-finite numbers (snapshots.0.0.centres)" in capsys.readouterr().err
+    assert (tmp_path / "b" / "snapshots" / "actor_ep0000.pt").read_bytes() == good  # never overwritten
 
 
 def _filled(config: DDPGConfig, n: int = 64) -> DDPG:

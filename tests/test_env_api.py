@@ -14,7 +14,7 @@ from pettingzoo.utils.conversions import parallel_to_aec
 
 import odor_marl
 from odor_marl import make_config, parallel_env
-from odor_marl.core import STATUS
+from odor_marl.core import FOUND, STATUS
 
 PRESET_NAMES = ["paper", "paper_test", "multi_4x2", "multi_8x3"]
 
@@ -217,6 +217,27 @@ def test_a_frozen_episode_ends_all_terminated_or_all_truncated():
     while env.agents:
         _, _, term, trunc, _ = env.step({a: np.zeros(3) for a in env.agents})
     assert all(trunc.values()) and term["robot_0"] and not term["robot_1"]  # RLlib ends on all(truncated)
+
+
+def test_a_last_step_that_mixes_found_and_truncated_robots_ends_all_truncated():
+    """Without frozen agents, a robot that finds a source at the step limit leaves with terminated and
+    truncated, so that the robots leaving then are all truncated: RLlib's wrapper ends an episode only on
+    all(terminated) or all(truncated), and crashed on the next step ("call reset() first") otherwise."""
+    env = parallel_env("multi_4x2", max_steps=8)
+    env.reset(seed=1)
+    real = env.core.step
+
+    def found_at_the_limit(actions):  # what the core returns when robot_0 reaches a source at the limit
+        obs, reward, terminated, truncated = real(actions)
+        if truncated[0, 0]:
+            env.core.status[0, 0] = FOUND
+            terminated[0, 0], truncated[0, 0] = True, False
+        return obs, reward, terminated, truncated
+
+    env.core.step = found_at_the_limit
+    while env.agents:
+        _, _, term, trunc, _ = env.step({a: np.zeros(3) for a in env.agents})
+    assert term == {a: a == "robot_0" for a in trunc} and all(trunc.values())
 
 
 def test_the_pettingzoo_module_convention():

@@ -179,7 +179,10 @@ def test_evaluate_command_writes_results_and_figures(tmp_path, capsys):
     assert judging["blind_ceiling"]["success"] >= max(saved["metrics"][b]["success_rate"] for b in blind)
     rows = (tmp_path / "trials.csv").read_text().splitlines()
     assert len(rows) == 1 + 8 * 12
-    assert main(["evaluate", "--trials", "12", "--seed", "30000", "--out", str(tmp_path)]) == 2  # overlaps calibration
+    assert main(["evaluate", "--trials", "12", "--seed", "30000", "--out", str(tmp_path), "--overwrite"]) == 2
+    assert "overlap the blind ceiling's calibration" in capsys.readouterr().err
+    assert main(["evaluate", "--trials", "12", "--out", str(tmp_path)]) == 2  # never overwritten silently
+    assert "already holds an evaluation" in capsys.readouterr().err
     for name in ("fig5_comparison.png", "fig6_trajectory.png"):
         assert Image.open(tmp_path / name).size[0] > 400
     assert Image.open(tmp_path / "fig6_trajectory.gif").n_frames >= 2

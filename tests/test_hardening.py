@@ -132,6 +132,10 @@ def test_broken_actor_files_are_refused(tmp_path):
     (["bc", "--data", "no/such/data.npz"], "No such file"),
     (["reproduce", "--seeds", "0"], "at least 1"),
     (["evaluate", "--config", "no_such_preset", "--trials", "2"], "not a preset"),
+    (["evaluate", "--set", "max_step=1e300", "--trials", "2"], "max_step = 1e+300 is outside"),
+    (["evaluate", "--set", "model=os:system", "--trials", "2"], "would run its code; allow it with --allow-import"),
+    (["--allow-import", "evaluate", "--set", "model=os:system", "--trials", "2"], "'os:system' is not a class"),
+    (["evaluate", "--set", "model=bank:no/such/bank", "--trials", "2"], "not a plume bank"),
 ])  # fmt: skip
 def test_user_mistakes_give_one_line_and_a_non_zero_exit(argv, message, capsys):
     assert main(argv) == 2
@@ -187,3 +191,45 @@ def test_the_command_line_starts_without_the_library():
             "print(sorted(m for m in ('torch', 'numba', 'odor_marl', 'matplotlib', 'scipy') if m in sys.modules))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip().splitlines()[-1] == "[]"
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["evaluate", "--seed", str(2**63), "--trials", "2"], "argument --seed: 9223372036854775808 is outside [0, 2**62)"),
+    (["collect", "--seed", "-1"], "argument --seed: -1 is outside"),
+    (["plume-bank", "--out", "b", "--first-seed", str(2**62)], "argument --first-seed"),
+    (["plume", "--gif-seconds", "1e9"], "argument --gif-seconds: 1000000000.0 s is outside [0, 600]"),
+])  # fmt: skip
+def test_out_of_range_arguments_are_usage_errors(argv, message, capsys):
+    with pytest.raises(SystemExit) as stop:
+        main(argv)
+    assert stop.value.code == 2 and message in capsys.readouterr().err
+
+
+def test_an_unknown_plume_field_in_a_config_file_is_named(tmp_path, capsys):
+    path = tmp_path / "c.yaml"
+    path.write_text("base: paper\nplume:\n  noise_gian: 3\n")
+    assert main(["evaluate", "--config", str(path), "--trials", "2"]) == 2
+    assert "unknown plume field 'noise_gian' (did you mean 'noise_gain'?)" in capsys.readouterr().err
+
+
+def test_diverging_behaviour_cloning_is_refused_in_one_line():
+    from mcofis.supervised import SupervisedConfig, train_supervised
+
+    rng = np.random.default_rng(0)
+    x, y = rng.normal(size=(64, 2)), np.tanh(rng.normal(size=(64, 3)))
+    with pytest.raises(FloatingPointError, match="behaviour cloning diverged: the validation MSE was never finite"):
+        train_supervised(x, y, config=SupervisedConfig(lr=10.0, weight_decay=1e6, max_epochs=5))
+
+
+def test_a_full_disk_is_named_not_an_enforce_failure(tmp_path, monkeypatch):
+    import torch
+
+    from odor_marl.io import save_tensors
+
+    def full(*_args, **_kwargs):
+        raise RuntimeError("[enforce fail at inline_container.cc:664] . unexpected pos 64 vs 0")
+
+    monkeypatch.setattr(torch, "save", full)
+    with pytest.raises(OSError, match="could not write .*x.pt .*MiB free on its disk"):
+        save_tensors(tmp_path / "x.pt", "kind", 1, {})
+    assert not list(tmp_path.iterdir())

@@ -6,6 +6,7 @@ import copy
 import json
 import pickle
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -59,7 +60,9 @@ def test_a_replay_is_bit_identical_to_the_live_plume_at_every_step(bank):
 
 def test_seed_mod_m_selects_the_realisation(bank):
     replay = BankPlume(_model(bank), 4)
-    replay.reset(seed=[0, 6, 13, 2**40 + 1])
+    replay.reset(seed=[0, 1, 2, 3])  # the bank's own seeds: no warning
+    with pytest.warns(UserWarning, match="holds the plumes of seeds 0..5: plume seed 6 replays the plume of seed 0"):
+        replay.reset(seed=[0, 6, 13, 2**40 + 1])  # e.g. a test config's seeds on a bank of training plumes
     assert replay.realisation.tolist() == [0, 0, 1, (2**40 + 1) % M]
     replay.reset(seed=5)  # an int gives 5, 6, 7, 8 as everywhere
     assert replay.realisation.tolist() == [5, 0, 1, 2]
@@ -203,3 +206,71 @@ def test_the_plume_bank_command(tmp_path, capsys):
     env.reset(seed=1)
     assert env.core.plume.realisation.tolist() == [1]
     assert main(args) == 2 and "exists" in capsys.readouterr().err
+
+
+def _copy(bank, tmp_path):
+    import shutil
+
+    return Path(shutil.copytree(bank, tmp_path / "copy"))
+
+
+def test_a_damaged_bank_is_refused_in_one_line(bank, tmp_path):
+    """Banks are validated data: a wider n_live than the stored width, a wrong dtype or shape, a device or a
+    FIFO in place of a file, NaN puffs (at reset, not after a step)."""
+    import os
+
+    copy = _copy(bank, tmp_path)
+    n_live = np.load(copy / "n_live.npy")
+    np.save(copy / "n_live.npy", n_live + 10**6)
+    with pytest.raises(ValueError, match="outside 0..[0-9]+ \\(the stored width\\)"):
+        BankPlume(_model(copy), 1)
+    np.save(copy / "n_live.npy", -n_live)
+    with pytest.raises(ValueError, match="outside"):
+        BankPlume(_model(copy), 1)
+    np.save(copy / "n_live.npy", n_live.astype(np.int32))
+    with pytest.raises(ValueError, match="holds int32 .* bank.json says int64"):
+        BankPlume(_model(copy), 1)
+    np.save(copy / "n_live.npy", n_live)
+    (copy / "wind.npy").unlink()
+    os.mkfifo(copy / "wind.npy")  # opening it would hang
+    with pytest.raises(ValueError, match="not a regular file"):
+        BankPlume(_model(copy), 1)
+    (copy / "bank.json").rename(copy / "meta.json")
+    (copy / "bank.json").symlink_to("/dev/zero")  # reading it would never end
+    with pytest.raises(ValueError, match="not a plume bank"):
+        BankPlume(_model(copy), 1)
+    meta = json.loads((copy / "meta.json").read_text())
+    (copy / "bank.json").unlink()
+    (copy / "bank.json").write_text(json.dumps(meta | {"width": -3}))
+    with pytest.raises(ValueError, match="damaged: width"):
+        BankPlume(_model(copy), 1)
+
+
+def test_non_finite_puffs_are_refused_at_reset(bank, tmp_path):
+    copy = _copy(bank, tmp_path)
+    puffs = np.load(copy / "puffs.npy")
+    puffs[0, 2, 0, 0] = np.nan
+    np.save(copy / "puffs.npy", puffs)
+    replay = BankPlume(_model(copy), 2)
+    replay.reset(seed=[0, 1])
+    with pytest.raises(ValueError, match="realisation 2 holds non-finite states"):
+        replay.reset(seed=[0, 2])
+    with pytest.raises(ValueError, match="non-finite"):
+        parallel_env(CONFIG, model=f"bank:{copy}").reset(seed=2)
+
+
+def test_a_bank_too_large_is_refused_before_anything_is_written(tmp_path):
+    with pytest.raises(ValueError, match="would take up to .* GiB, more than max_bytes"):
+        write_bank(tmp_path / "big", CONFIG.plume, 100, 10**6, progress=False)
+    with pytest.raises(ValueError, match="in memory, more than half of this machine's"):
+        write_bank(tmp_path / "long", CONFIG.plume, 1, 10**6, progress=False, max_bytes=1 << 50)
+    assert not list(tmp_path.iterdir())
+
+
+def test_a_partial_folder_that_the_writer_did_not_make_is_never_deleted(tmp_path):
+    foreign = tmp_path / ".b.partial"
+    foreign.mkdir()
+    (foreign / "thesis.tex").write_text("years of work")
+    with pytest.raises(ValueError, match="was not made by write_bank"):
+        write_bank(tmp_path / "b", CONFIG.plume, 2, 2, progress=False)
+    assert (foreign / "thesis.tex").read_text() == "years of work"

@@ -7,7 +7,16 @@ import pytest
 
 from odor_marl import parallel_env
 from odor_marl.config import make_config
-from odor_marl.plume import FilamentPlume, GaussianPlume, PlumeConfig, RecordedPlume, make_plume, register_plume
+from odor_marl.evaluation import record_plume
+from odor_marl.plume import (
+    FilamentPlume,
+    GaussianPlume,
+    PlumeConfig,
+    RecordedPlume,
+    allow_imports,
+    make_plume,
+    register_plume,  # fmt: skip
+)
 
 
 class RampPlume:
@@ -38,11 +47,35 @@ def test_the_config_names_the_plume_model():
     assert isinstance(make_plume(PlumeConfig(), 2), FilamentPlume)
     assert isinstance(make_plume(PlumeConfig(model="gaussian"), 2), GaussianPlume)
     assert isinstance(make_plume(PlumeConfig(model="recorded"), 2, 3, 1.0), RecordedPlume)
-    assert isinstance(make_plume(PlumeConfig(model="odor_marl.plume.gaussian:GaussianPlume"), 1), GaussianPlume)
     with pytest.raises(ValueError, match="plume model"):
         make_config("paper", model="nonsense")
-    with pytest.raises(ValueError, match="cannot import"):
-        make_config("paper", model="no_such_module:Plume")
+
+
+def test_a_class_path_is_imported_only_on_request():
+    path = "odor_marl.plume.gaussian:GaussianPlume"
+    with pytest.raises(ValueError, match="would run its code; allow it with --allow-import"):
+        make_config("paper", model="os:system")
+    with pytest.raises(ValueError, match="would run its code"):
+        make_plume(PlumeConfig(model=path), 1)
+    allow_imports()
+    try:
+        assert isinstance(make_plume(PlumeConfig(model=path), 1), GaussianPlume)
+        with pytest.raises(ValueError, match="cannot import"):
+            make_config("paper", model="no_such_module:Plume")
+        with pytest.raises(ValueError, match="is not a class"):
+            make_config("paper", model="os:system")
+        with pytest.raises(ValueError, match="cannot be built"):
+            make_plume(PlumeConfig(model="collections:OrderedDict"), 1)
+    finally:
+        allow_imports(False)
+
+
+def test_the_monte_carlo_test_runs_the_configs_plume_model():
+    config = make_config("paper_test", model="gaussian")
+    assert isinstance(record_plume(config, 2), GaussianPlume)
+    assert isinstance(record_plume(make_config("paper_test"), 2), RecordedPlume)
+    with pytest.raises(ValueError, match="bank"):
+        record_plume(make_config("paper_test", model="bank:/no/such/bank"), 2)
 
 
 def test_the_env_runs_on_a_user_plume():

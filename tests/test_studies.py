@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 
 import numpy as np
+import pytest
 
 from baselines import FuzzyLevyTaxis, Straight, Upwind
 from odor_marl import make_config
@@ -113,3 +114,20 @@ def test_cells_resume_only_what_did_not_change(tmp_path):
     cells["wild"] = make_config("paper_test", noise_gain=4.0)
     changed = run_cells(path, {"s": 1}, cells, {"upwind": Upwind(), "straight": Straight()}, 4, 0, progress=False)
     assert changed["wild"]["config"]["plume"]["noise_gain"] == 4.0 and changed["calm"] == more["calm"]
+
+
+@pytest.mark.parametrize("damage", [5.0, float("nan"), -1.0, "null", "not json"])
+def test_a_damaged_cell_cache_is_recomputed_not_reported(tmp_path, damage):
+    """A cached cell edited by hand (a rate of 500 %, NaN or -100 %) or a damaged file is never trusted."""
+    from experiments.cells import run_cells
+
+    path = tmp_path / "cells.json"
+    cells = {"calm": make_config("paper_test", noise_gain=1.0)}
+    first = run_cells(path, {"s": 1}, cells, {"upwind": Upwind()}, 4, 0, progress=False)
+    if isinstance(damage, float):
+        saved = json.loads(path.read_text())
+        saved["cells"]["calm"]["policies"]["upwind"]["success_rate"] = damage
+        path.write_text(json.dumps(saved))
+    else:
+        path.write_text(damage)
+    assert run_cells(path, {"s": 1}, cells, {"upwind": Upwind()}, 4, 0, progress=False) == first

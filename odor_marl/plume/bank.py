@@ -21,7 +21,10 @@ Layout of a bank folder (W: the most live puffs of any snapshot, T + 1 snapshots
 from __future__ import annotations
 
 import json
+import os
 import shutil
+import stat
+import warnings
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -44,6 +47,12 @@ PREFIX = "bank:"
 QUERY_FIELDS = ("model", "sensor_scale", "conc_cutoff", "puff_mol_amount")
 _ARRAYS = ("puffs", "n_live", "wind")
 _R_SQ = 3  # row of r^2 in the puff block
+#: The largest ``bank.json`` / ``job.json`` read (bytes): metadata, never data.
+MAX_META_BYTES = 1 << 20
+#: ``write_bank`` refuses a bank larger than this (bytes) unless told otherwise (``max_bytes``).
+MAX_BANK_BYTES = 64 << 30
+#: The marker a writer leaves in its ``.NAME.partial`` folder: only a folder holding it is ever deleted.
+MARKER = ".odor_marl_bank_writer"
 
 
 def bank_folder(model: str) -> Path:
@@ -54,7 +63,8 @@ def bank_folder(model: str) -> Path:
 
 
 def write_bank(path: str | Path, config: PlumeConfig, realisations: int, n_intervals: int, interval: float = 1.0,
-               first_seed: int = 0, progress: bool = True, batch_size: int = 32) -> Path:  # fmt: skip
+               first_seed: int = 0, progress: bool = True, batch_size: int = 32,
+               max_bytes: int = MAX_BANK_BYTES) -> Path:  # fmt: skip
     """Simulate seeds first_seed, ..., first_seed + realisations - 1 for ``n_intervals`` steps of ``interval``
     s (after the warm-up) and store every snapshot in the new folder ``path``; returns ``path``.
 
@@ -75,13 +85,25 @@ def write_bank(path: str | Path, config: PlumeConfig, realisations: int, n_inter
     path = Path(path)
     if path.exists():
         raise ValueError(f"{path} exists; remove it or choose another folder")
+    size, held = bank_bytes(config, realisations, n_intervals), bank_bytes(config, min(batch_size, realisations),
+                                                                             n_intervals)  # fmt: skip
+    if size > max_bytes:
+        raise ValueError(f"a bank of {realisations} realisations x {n_intervals} steps would take up to "
+                         f"{size / 2**30:.1f} GiB, more than max_bytes = {max_bytes / 2**30:.1f} GiB")  # fmt: skip
+    if held > _memory_bytes() // 2:
+        raise ValueError(f"a batch of {min(batch_size, realisations)} worlds x {n_intervals} steps would hold up to "
+                         f"{held / 2**30:.1f} GiB in memory, more than half of this machine's; fewer steps or a "
+                         "smaller batch_size")  # fmt: skip
     job = {"format": FORMAT, "version": VERSION, "config": config.to_dict() | {"model": "filament"},
            "realisations": int(realisations), "n_intervals": int(n_intervals), "interval": float(interval),
            "first_seed": int(first_seed), "batch_size": int(batch_size)}  # fmt: skip
     tmp = path.with_name(f".{path.name}.partial")
+    if tmp.exists() and not (tmp / MARKER).is_file():
+        raise ValueError(f"{tmp} exists and was not made by write_bank; move it away (it is never deleted)")
     if tmp.exists() and _read_json(tmp / "job.json") != job:
         shutil.rmtree(tmp)
     tmp.mkdir(parents=True, exist_ok=True)
+    (tmp / MARKER).touch()
     write_json(tmp / "job.json", job)
     if not (tmp / "bank.json").exists():
         starts = range(0, realisations, batch_size)
@@ -94,17 +116,41 @@ def write_bank(path: str | Path, config: PlumeConfig, realisations: int, n_inter
         width = _merge(tmp, config, starts, realisations, n_intervals)
         meta = {k: v for k, v in job.items() if k != "batch_size"} | {"width": width}
         write_json(tmp / "bank.json", meta)
-    for stale in [*tmp.glob("batch-*.npy"), tmp / "job.json"]:
+    for stale in [*tmp.glob("batch-*.npy"), tmp / "job.json", tmp / MARKER]:
         stale.unlink()
     tmp.rename(path)
     return path
 
 
+def _regular(path: Path) -> bool:
+    """Whether ``path`` is a regular file (not a device, a FIFO or a folder; a link is followed)."""
+    try:
+        return stat.S_ISREG(path.stat().st_mode)
+    except OSError:
+        return False
+
+
 def _read_json(path: Path) -> dict | None:
+    if not _regular(path) or path.stat().st_size > MAX_META_BYTES:
+        return None
     try:
         return json.loads(path.read_text())
     except (OSError, ValueError):
         return None
+
+
+def bank_bytes(config: PlumeConfig, realisations: int, n_intervals: int) -> int:
+    """The most bytes a bank (or a batch of its worlds in memory) can take: every snapshot's wind grid,
+    live-puff count and ``max_puffs`` puff slots."""
+    nx, ny = config.wind_grid
+    return 8 * realisations * (n_intervals + 1) * (5 * config.max_puffs + 2 * (nx + 2) * (ny + 2) + 1)
+
+
+def _memory_bytes() -> int:
+    try:
+        return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    except (ValueError, OSError, AttributeError):
+        return 1 << 40
 
 
 def _batch_file(folder: Path, lo: int, name: str) -> Path:
@@ -182,21 +228,38 @@ class Bank:
         self.meta = meta
         try:
             self.config = PlumeConfig(**meta["config"])
-        except (TypeError, ValueError) as err:
+        except (TypeError, ValueError, KeyError) as err:
             raise ValueError(f"{self.path / 'bank.json'} holds no valid plume config ({err})") from None
+        try:
+            check_int("realisations", meta["realisations"], 1, 10**7)
+            check_int("n_intervals", meta["n_intervals"], 1, 10**6)
+            check_int("width", meta["width"], 1, 10**8)
+            check_int("first_seed", meta["first_seed"], 0, MAX_SEED)
+            check_number("interval", meta["interval"], self.config.puff_dt, 3600.0)
+        except (KeyError, ValueError) as err:
+            raise ValueError(f"{self.path / 'bank.json'} is damaged: {err}") from None
         self.realisations, self.n_intervals = int(meta["realisations"]), int(meta["n_intervals"])
         self.interval, self.first_seed = float(meta["interval"]), int(meta["first_seed"])
         nx, ny = self.config.wind_grid
         m, t = self.realisations, self.n_intervals + 1
         shapes = {"puffs": (5, m, t, meta["width"]), "n_live": (m, t), "wind": (2, m, t, nx + 2, ny + 2)}
+        dtypes = {"puffs": np.float64, "n_live": np.int64, "wind": np.float64}
         for name, shape in shapes.items():
-            try:
-                array = np.load(self.path / f"{name}.npy", mmap_mode="r", allow_pickle=False)
+            file = self.path / f"{name}.npy"
+            if not _regular(file):
+                raise ValueError(f"{file} is missing or not a regular file")
+            try:  # the header is checked against the file's real size before anything is mapped
+                array = np.load(file, mmap_mode="r", allow_pickle=False)
             except (OSError, ValueError) as err:
-                raise ValueError(f"{self.path / (name + '.npy')} is missing or unreadable ({err})") from None
-            if array.shape != shape:
-                raise ValueError(f"{self.path / (name + '.npy')} has shape {array.shape}, bank.json says {shape}")
+                raise ValueError(f"{file} is unreadable ({err})") from None
+            if array.shape != shape or array.dtype != dtypes[name]:
+                raise ValueError(f"{file} holds {array.dtype} {array.shape}, bank.json says "
+                                 f"{np.dtype(dtypes[name])} {shape}")  # fmt: skip
             setattr(self, name, np.asarray(array))  # a plain ndarray view: fancy indexing copies out rows
+        live = self.n_live
+        if live.min() < 0 or live.max() > meta["width"]:
+            raise ValueError(f"{self.path / 'n_live.npy'} counts {live.min()}..{live.max()} live puffs, outside "
+                             f"0..{meta['width']} (the stored width)")  # fmt: skip
 
     def check_config(self, config: PlumeConfig) -> None:
         """Refuse ``config`` unless its simulated fields (all but ``QUERY_FIELDS``) equal the bank's."""
@@ -231,7 +294,7 @@ class BankPlume(PuffQueries):
         self.wind = WindField(config)
         self.realisation = np.zeros(self.batch_size, dtype=np.int64)  # (B,) realisation each world replays
         self.frame = np.zeros(self.batch_size, dtype=np.int64)  # (B,) its snapshot (steps since its reset)
-        self._started = False
+        self._started = self._warned = False
 
     def __getstate__(self) -> dict:
         """Pickle and deepcopy keep the bank's path, not its arrays (reopened on load)."""
@@ -259,6 +322,15 @@ class BankPlume(PuffQueries):
                 raise ValueError(f"worlds must list indices in [0, {self.batch_size}), got {worlds!r}")
         seeds = world_seeds(seed, len(rows))
         self.realisation[rows] = (seeds - self.bank.first_seed) % self.bank.realisations
+        replayed = self.bank.first_seed + self.realisation[rows]
+        if not self._warned and (replayed != seeds).any():  # e.g. a test config on a bank of training plumes
+            self._warned = True
+            s = int(seeds[replayed != seeds][0])
+            lo, hi = self.bank.first_seed, self.bank.first_seed + self.bank.realisations - 1
+            warnings.warn(f"plume bank {self.bank.path} holds the plumes of seeds {lo}..{hi}: plume seed {s} "
+                          f"replays the plume of seed {lo + (s - lo) % self.bank.realisations}, not its own "
+                          "(a bank written with --first-seed at the config's seed_offset holds its own)",
+                          stacklevel=2)  # fmt: skip
         self.frame[rows] = 0
         self._started = True
         self._load()
@@ -282,3 +354,7 @@ class BankPlume(PuffQueries):
         self.puffs.x, self.puffs.y, self.puffs.z, self.puffs.r_sq, self.puffs.source = self.puffs.data
         self.puffs.n_live = n_live
         self.wind.grid = self.bank.wind[:, r, f]
+        finite = np.isfinite(self.puffs.data[: _R_SQ + 1]).all((0, 2)) & np.isfinite(self.wind.grid).all((0, 2, 3))
+        if not finite.all():  # (B,) worlds whose snapshot is whole
+            raise ValueError(f"plume bank {self.bank.path} is damaged: realisation {int(r[~finite][0])} holds "
+                             "non-finite states")  # fmt: skip

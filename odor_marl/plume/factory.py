@@ -2,10 +2,11 @@
 
 ``filament`` (the live Farrell model), ``gaussian`` (the analytic mean plume), ``recorded`` (the filament
 model recorded at reset and replayed while the seeds repeat), ``"bank:PATH"`` (the filament model replayed
-from the plume bank in folder PATH, ``odor_marl.plume.bank``), any name added with ``register_plume``, or
-a class path ``"package.module:Class"``. A plume class is constructed as ``cls(config, batch_size)`` and
-must implement ``PlumeModel``; ``recorded`` and ``bank:`` also take the episode's length (``n_intervals``
-steps of ``interval`` s).
+from the plume bank in folder PATH, ``odor_marl.plume.bank``), any name added with ``register_plume``, or,
+once ``allow_imports()`` was called (the CLI's ``--allow-import``), a class path ``"package.module:Class"``
+(importing a module runs its top-level code, so a config file never does it on its own). A plume class is
+constructed as ``cls(config, batch_size)`` and must implement ``PlumeModel``; ``recorded`` and ``bank:``
+also take the episode's length (``n_intervals`` steps of ``interval`` s).
 """
 
 from __future__ import annotations
@@ -20,6 +21,12 @@ from odor_marl.plume.protocol import PlumeModel
 from odor_marl.plume.recorded import RecordedPlume
 
 _MODELS: dict[str, type] = {"filament": FilamentPlume, "gaussian": GaussianPlume}
+_imports = {"allowed": False}
+
+
+def allow_imports(allowed: bool = True) -> None:
+    """Let ``PlumeConfig.model`` name a ``"module:Class"`` path (importing the module runs its code)."""
+    _imports["allowed"] = bool(allowed)
 
 
 def register_plume(name: str, cls: type) -> None:
@@ -43,10 +50,15 @@ def plume_class(model: str) -> type:
     if not sep:
         raise ValueError(f"plume model = {model!r} is not one of {[*_MODELS, 'recorded']}, 'bank:PATH' or a "
                          "'module:Class' path")  # fmt: skip
+    if not _imports["allowed"]:
+        raise ValueError(f"plume model = {model!r}: importing {module!r} would run its code; allow it with "
+                         "--allow-import (Python: odor_marl.plume.allow_imports()), or register_plume it")  # fmt: skip
     try:
         cls = getattr(importlib.import_module(module), name)
     except (ImportError, AttributeError) as err:
         raise ValueError(f"plume model = {model!r}: cannot import it ({err})") from None
+    if not isinstance(cls, type):
+        raise ValueError(f"plume model = {model!r} is not a class")
     return cls
 
 
@@ -55,7 +67,10 @@ def make_plume(config: PlumeConfig, batch_size: int, n_intervals: int = 0, inter
     cls = plume_class(config.model)
     if cls in (RecordedPlume, BankPlume):
         return cls(config, batch_size, n_intervals, interval)
-    plume = cls(config, batch_size)
+    try:
+        plume = cls(config, batch_size)
+    except TypeError as err:
+        raise ValueError(f"plume model = {config.model!r} cannot be built as cls(config, batch_size): {err}") from None
     if not isinstance(plume, PlumeModel):
         raise ValueError(f"plume model = {config.model!r} does not implement odor_marl.plume.PlumeModel")
     return plume

@@ -1,0 +1,76 @@
+"""The same numbers on any x86-64 machine (``odor_marl.numerics``).
+
+A machine with other SIMD units picks other code paths in torch (its CPU capability), MKL (its branch),
+oneDNN (its ISA) and numpy (its dispatched loops); these environment variables make this machine pick
+what another would. The short pipeline of ``experiments.fingerprint`` (teacher data, behaviour cloning,
+200 DDPG steps, a Monte Carlo test) must give the committed golden bytes under every one of them, and
+must not with the native paths (which is what makes the check able to fail).
+"""
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from odor_marl import numerics
+
+ROOT = Path(__file__).resolve().parents[1]
+GOLDEN = json.loads((ROOT / "tests/data/fingerprint.json").read_text())
+
+#: What other CPUs pick (this one is an AVX2 machine): torch's AVX2 / scalar kernels, MKL's automatic and
+#: AVX2 branches, oneDNN's AVX2 kernels, numpy with and without its AVX2 (x86-64-v3) loops.
+OTHER_MACHINES = [
+    {},
+    {"ATEN_CPU_CAPABILITY": "avx2", "MKL_CBWR": "AVX2"},
+    {"MKL_CBWR": "AUTO"},
+    {"ONEDNN_MAX_CPU_ISA": "AVX2"},
+    {"NPY_DISABLE_CPU_FEATURES": ""},
+]
+
+
+def run(code: str, **env: str) -> subprocess.CompletedProcess:
+    clean = {k: v for k, v in os.environ.items() if k not in (*numerics.settings(), numerics.OPT_OUT)}
+    return subprocess.run([sys.executable, "-c", code], cwd=ROOT, env={**clean, **env}, capture_output=True,
+                          text=True, timeout=600)  # fmt: skip
+
+
+def fingerprint(**env: str) -> dict:
+    done = run("from experiments.fingerprint import main; main()", **env)
+    assert done.returncode == 0, done.stderr[-2000:]
+    return json.loads(done.stdout)
+
+
+@pytest.mark.parametrize("machine", OTHER_MACHINES, ids=lambda m: " ".join(f"{k}={v}" for k, v in m.items()) or "as is")
+def test_pinned_pipeline_gives_the_golden_bytes_whatever_the_machine_picks(machine):
+    assert fingerprint(**machine) == GOLDEN
+
+
+def test_native_code_paths_move_the_numbers():
+    native = fingerprint(**{numerics.OPT_OUT: "1"})
+    if native["torch_cpu_capability"] == "DEFAULT":
+        pytest.skip("this CPU has no SIMD unit that torch uses: native and pinned paths coincide")
+    assert native["clone"] != GOLDEN["clone"] and native["ddpg"] != GOLDEN["ddpg"]
+
+
+def test_pinning_sets_the_variables_and_the_opt_out_keeps_the_native_ones():
+    code = "import os, odor_marl, torch; print(torch.backends.cpu.get_cpu_capability(), os.environ.get('MKL_CBWR'))"
+    assert run(code).stdout.split() == ["DEFAULT", "COMPATIBLE,STRICT"]
+    assert run(code, **{numerics.OPT_OUT: "1"}).stdout.split()[1] == "None"
+
+
+def test_a_library_imported_before_odor_marl_is_named_in_a_warning():
+    late = run("import torch, mcofis", PYTHONWARNINGS="error::UserWarning")
+    assert late.returncode != 0 and "was imported before odor_marl" in late.stderr
+    assert "torch" in late.stderr or "numpy" in late.stderr
+    first = run("import odor_marl, torch, mcofis, baselines", PYTHONWARNINGS="error::UserWarning")
+    assert first.returncode == 0, first.stderr[-2000:]
+    opted_out = run("import torch, mcofis", PYTHONWARNINGS="error::UserWarning", **{numerics.OPT_OUT: "1"})
+    assert opted_out.returncode == 0, opted_out.stderr[-2000:]
+
+
+def test_resolved_configs_record_the_numerics():
+    assert numerics.record() == {"pinned": True, "settings": numerics.settings()}
+    assert numerics.unpinned() == []  # the suite imports odor_marl first (tests/conftest.py)
