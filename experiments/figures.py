@@ -7,6 +7,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+from tqdm.auto import tqdm
 
 from mcofis.model import MCOTSK
 from mcofis.rules import rule_table
@@ -95,8 +96,9 @@ def plot_trajectory(plume: PlumeModel, trials: Trials, config: SearchConfig, tri
 def trial_video(plume: PlumeModel, trials: Trials, config: SearchConfig, trial: int, path: str | Path,
                 title: str = "") -> Path:  # fmt: skip
     """The same trial step by step, as a GIF or MP4."""
+    steps = range(int(trials.steps[trial].max()) + 1)
     frames = [to_image(_trial_frame(plume, trials, config, trial, step, title))
-              for step in range(int(trials.steps[trial].max()) + 1)]  # fmt: skip
+              for step in tqdm(steps, desc="video frames", disable=None, leave=False)]  # fmt: skip
     return save_video(frames, path)
 
 

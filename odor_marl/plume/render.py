@@ -9,6 +9,7 @@ from matplotlib.animation import FuncAnimation, PillowWriter
 from matplotlib.axes import Axes
 from matplotlib.colors import LogNorm
 from matplotlib.patches import Circle
+from tqdm.auto import tqdm
 
 from odor_marl.io import atomic_path
 from odor_marl.plotting import new_figure, save_figure
@@ -106,9 +107,10 @@ def save_animation(
         title.set_text(f"t = {_time(plume, world):.1f} s")
         return [artists["image"], artists["quiver"], title]
 
-    anim = FuncAnimation(fig, frame, frames=round(seconds / frame_dt), blit=False)
-    with atomic_path(path) as tmp:
-        anim.save(tmp, writer=PillowWriter(fps=4 / frame_dt))
+    n_frames = round(seconds / frame_dt)
+    anim = FuncAnimation(fig, frame, frames=n_frames, blit=False)
+    with atomic_path(path) as tmp, tqdm(total=n_frames, desc="GIF frames", disable=None, leave=False) as bar:
+        anim.save(tmp, writer=PillowWriter(fps=4 / frame_dt), progress_callback=lambda i, n: bar.update())
     return Path(path)
 
 
