@@ -46,6 +46,7 @@ PREFIX = "bank:"
 #: serves every value (the replay answers with the requesting config's).
 QUERY_FIELDS = ("model", "sensor_scale", "conc_cutoff", "puff_mol_amount")
 _ARRAYS = ("puffs", "n_live", "wind")
+_DTYPES = {"puffs": np.float64, "n_live": np.int64, "wind": np.float64}  # the three arrays, written and read
 _R_SQ = 3  # row of r^2 in the puff block
 #: The largest ``bank.json`` / ``job.json`` read (bytes): metadata, never data.
 MAX_META_BYTES = 1 << 20
@@ -200,8 +201,7 @@ def _merge(folder: Path, config: PlumeConfig, starts: range, realisations: int, 
     nx, ny = config.wind_grid
     shapes = {"puffs": (5, realisations, n_intervals + 1, width), "n_live": (realisations, n_intervals + 1),
               "wind": (2, realisations, n_intervals + 1, nx + 2, ny + 2)}  # fmt: skip
-    dtypes = {"puffs": np.float64, "n_live": np.int64, "wind": np.float64}
-    out = {name: np.lib.format.open_memmap(folder / f"{name}.npy", mode="w+", dtype=dtypes[name], shape=shapes[name])
+    out = {name: np.lib.format.open_memmap(folder / f"{name}.npy", mode="w+", dtype=_DTYPES[name], shape=shapes[name])
            for name in _ARRAYS}  # fmt: skip
     for lo, b in zip(starts, batches, strict=True):
         hi, w = lo + len(b["n_live"]), b["puffs"].shape[-1]
@@ -243,7 +243,6 @@ class Bank:
         nx, ny = self.config.wind_grid
         m, t = self.realisations, self.n_intervals + 1
         shapes = {"puffs": (5, m, t, meta["width"]), "n_live": (m, t), "wind": (2, m, t, nx + 2, ny + 2)}
-        dtypes = {"puffs": np.float64, "n_live": np.int64, "wind": np.float64}
         for name, shape in shapes.items():
             file = self.path / f"{name}.npy"
             if not _regular(file):
@@ -252,9 +251,9 @@ class Bank:
                 array = np.load(file, mmap_mode="r", allow_pickle=False)
             except (OSError, ValueError) as err:
                 raise ValueError(f"{file} is unreadable ({err})") from None
-            if array.shape != shape or array.dtype != dtypes[name]:
+            if array.shape != shape or array.dtype != _DTYPES[name]:
                 raise ValueError(f"{file} holds {array.dtype} {array.shape}, bank.json says "
-                                 f"{np.dtype(dtypes[name])} {shape}")  # fmt: skip
+                                 f"{np.dtype(_DTYPES[name])} {shape}")  # fmt: skip
             setattr(self, name, np.asarray(array))  # a plain ndarray view: fancy indexing copies out rows
         live = self.n_live
         if live.min() < 0 or live.max() > meta["width"]:
