@@ -37,6 +37,9 @@ def _gif_seconds(text: str) -> float:
     return value
 
 
+_OUT = "output folder (default: %(default)s)"
+
+
 def _config_options(p: argparse.ArgumentParser, default: str | None, sections: str) -> None:
     if default is not None:
         p.add_argument("--config", default=default, help="preset name or YAML/JSON file (default: %(default)s)")
@@ -129,15 +132,18 @@ def _learning_parsers(sub) -> None:
 def _study_parsers(sub) -> None:
     q = sub.add_parser("reproduce", help="the paper's whole protocol: data, BC, DDPG, RL-only, the Monte Carlo test, "
                        "report")  # fmt: skip
-    q.add_argument("--out", default="results/reproduce")
-    q.add_argument("--seeds", type=int, default=1, help="repeat the protocol with seeds 0..S-1")
+    q.add_argument("--out", default="results/reproduce", help=_OUT)
+    q.add_argument("--seeds", type=int, default=1, help="repeat the protocol with seeds 0..S-1 (default: %(default)s)")
     q.add_argument("--episodes", type=int, default=None, help="shorthand for --set episodes=E (default 360)")
-    q.add_argument("--snapshot-every", type=int, default=None, help="shorthand (default 20)")
+    q.add_argument("--snapshot-every", type=int, default=None, help="episodes between snapshots (default 20)")
     q.add_argument("--trials", type=int, default=None, help="Monte Carlo trials per model (default 200)")
-    q.add_argument("--teacher-trials", type=int, default=None, help="default 50")
+    q.add_argument("--teacher-trials", type=int, default=None, help="teacher trials for the BC data (default 50)")
     q.add_argument("--world", choices=("paper", "paper_calibrated"), default=None,
                    help="the paper's literal world or the calibrated one (default paper)")  # fmt: skip
     q.add_argument("--variant", default=None, help="a named variant (experiments/variants.py), e.g. 'TD3'")
+    q.add_argument("--backend", choices=("sequential", "ray"), default="sequential",
+                   help="run the seeds in turn or on Ray, same results (default: %(default)s)")  # fmt: skip
+    q.add_argument("--address", default=None, help="a Ray cluster's address (default: ray.init() on this machine)")
     _config_options(q, None, "setting of the reproduction (env fields apply to both envs; ddpg.*, train.*, "
                     "model.*, supervised.*, reproduce.*)")  # fmt: skip
     q.set_defaults(func="reproduce_command")
@@ -148,19 +154,19 @@ def _study_parsers(sub) -> None:
     s = sub.add_parser("study", help="studies of the paper's world and beyond it (see odor-marl study -h)")
     studies = s.add_subparsers(dest="study", required=True)
     c = studies.add_parser("calibrate", help="the calibrated world: the noise gain where the teacher reaches ~85 %%")
-    c.add_argument("--out", default="results/calibrate")
+    c.add_argument("--out", default="results/calibrate", help=_OUT)
     _config_options(c, None, "CalibrateConfig")
     c.set_defaults(func="calibrate_command")
     m = studies.add_parser("sensitivity", help="success of memoryless control over the paper's unknowns")
-    m.add_argument("--out", default="results/sensitivity")
+    m.add_argument("--out", default="results/sensitivity", help=_OUT)
     _config_options(m, None, "SensitivityConfig")
     m.set_defaults(func="sensitivity_command")
     a = studies.add_parser("ablations", help="variants of the reinforced stage, each a --set away, over the same seeds")
-    a.add_argument("--out", default="results/ablations")
+    a.add_argument("--out", default="results/ablations", help=_OUT)
     _config_options(a, None, "AblationConfig")
     a.set_defaults(func="ablations_command")
     g = studies.add_parser("ceiling", help="the best memoryless controllers of the teacher's and the MCOTSK's form")
-    g.add_argument("--out", default="results/ceiling")
+    g.add_argument("--out", default="results/ceiling", help=_OUT)
     _config_options(g, None, "CeilingConfig")
     g.set_defaults(func="ceiling_command")
     u = studies.add_parser("multi", help="N robots x K sources: the teacher, baselines, BC, BC + DDPG (shared, per "

@@ -237,7 +237,7 @@ def reproduce_command(args: argparse.Namespace) -> int:
     overrides |= {(f"env.{k}" if k in search_fields else k): v for k, v in settings.parse_set(args.set).items()}
     tree = settings.apply(tree, overrides)
     t0 = time.perf_counter()
-    report = reproduce(args.out, args.seeds, tree)
+    report = reproduce(args.out, args.seeds, tree, backend=args.backend, address=args.address)
     print(report.read_text())
     print(f"done in {time.perf_counter() - t0:.0f} s -> {report}")
     return 0

@@ -28,6 +28,7 @@ from experiments.judging import blind_policies, cached_blind_search
 from experiments.report import summarise
 from experiments.settings import Tree, to_dict
 from experiments.training import load_history, run_training, save_supervised_run
+from experiments.units import BACKENDS, run_units
 from mcofis.algorithms.ddpg import DDPGConfig
 from mcofis.controller import ActorController
 from mcofis.model import MCOTSK, MCOTSKConfig
@@ -207,16 +208,38 @@ def _evaluation(out: Path, base: dict, tree: Tree, train_env: SearchConfig, test
     stage.finish()
 
 
-def reproduce(out: str | Path, seeds: int = 1, tree: Tree | None = None, log: Callable[[str], None] = print) -> Path:
-    """The protocol for seeds 0, ..., seeds - 1 into ``out``; returns the path of ``report.md``."""
+@dataclass(frozen=True, eq=False)
+class _Shared:
+    """A unit argument that every seed shares, hashed by identity (the tree holds dicts)."""
+
+    tree: Tree
+
+
+def _seed_unit(out: str, seed: int, shared: _Shared) -> dict:
+    """``run_seed`` as a unit of ``experiments.units`` (on a Ray worker its log would go nowhere)."""
+    return run_seed(Path(out) / f"seed_{seed}", seed, shared.tree, log=lambda *_: None)
+
+
+def reproduce(out: str | Path, seeds: int = 1, tree: Tree | None = None, log: Callable[[str], None] = print,
+              backend: str = "sequential", address: str | None = None) -> Path:  # fmt: skip
+    """The protocol for seeds 0, ..., seeds - 1 into ``out``; returns the path of ``report.md``. The seeds run
+    in turn, or as units on Ray (``backend="ray"``: this machine, or the cluster at ``address``), with the same
+    results and the same cache either way."""
     tree = tree or default_tree()
+    check_choice("backend", backend, BACKENDS)
     check_int("seeds", seeds, 1, 10**4)
     check_test_trials(seeds, tree["reproduce"].test_trials)
     out = Path(out)
     train_env, test_env = envs(tree)
     write_json(out / "config.json", {**to_dict(tree), "seeds": list(range(seeds)), "train_env": train_env.to_dict(),
-                                     "test_env": test_env.to_dict(), "numerics": numerics.record()})  # fmt: skip
-    per_seed = {s: run_seed(out / f"seed_{s}", s, tree, log) for s in range(seeds)}
+                                     "test_env": test_env.to_dict(), "numerics": numerics.record(),
+                                     "backend": backend, "address": address})  # fmt: skip
+    if backend == "sequential":
+        per_seed = {s: run_seed(out / f"seed_{s}", s, tree, log) for s in range(seeds)}
+    else:
+        units = [(str(out), s, _Shared(tree)) for s in range(seeds)]
+        done = run_units(_seed_unit, units, backend, address, label=lambda u: f"seed {u[1]}", log=log)
+        per_seed = {u[1]: result for u, result in done.items()}
     summary, report = summarise(per_seed, tree, arm_labels(tree))
     write_json(out / "summary.json", summary)
     plot_learning_curve(summary["curve"], out / "fig_learning_curve.png", tree["reproduce"].world)

@@ -25,10 +25,11 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from odor_marl import core_kernel
 from odor_marl.actions import decode, rescale, upwind_direction
 from odor_marl.config import SearchConfig
 from odor_marl.observations import feature_bounds, memory_start, memory_update, observe
-from odor_marl.plume import PlumeModel, make_plume
+from odor_marl.plume import PlumeModel, compiled, make_plume
 from odor_marl.plume.filament import world_seeds
 from odor_marl.plume.rng import normal, stream_keys, uniform
 
@@ -36,6 +37,9 @@ from odor_marl.plume.rng import normal, stream_keys, uniform
 STATUS = ("running", "found_source", "left_area", "truncated", "all_found")
 RUNNING, FOUND, LEFT, TRUNCATED, ALL_FOUND = range(len(STATUS))
 _START, _LEVY, _SENSOR = range(3)  # robot random streams (global stream numbers 3-5)
+#: The arrays the numpy step binds anew after the plume step (the compiled one copies them, then writes in place).
+_REBOUND = ("reading", "prev_reading", "wind", "obs", "found_by", "found_step", "found_source")
+_MEMORY = ("since", "trace", "travel", "travel_start")
 
 
 def state_bounds(config: SearchConfig) -> tuple[np.ndarray, np.ndarray]:
@@ -45,6 +49,21 @@ def state_bounds(config: SearchConfig) -> tuple[np.ndarray, np.ndarray]:
     low = [p.x_min - reach, p.y_min - reach, -1.0, -1.0, 0.0, 0.0] * n + [0.0] * k
     high = [p.x_max + reach, p.y_max + reach, 1.0, 1.0, config.reading_max, 1.0] * n + [1.0] * k
     return np.array(low + [0.0], np.float32), np.array(high + [1.0], np.float32)
+
+
+def kernel_arguments(config: SearchConfig) -> tuple:
+    """The config as the compiled step's arguments (``odor_marl.core_kernel``): the action model's code, the Levy
+    bounds (3, 2), (L_min, max step, max turn), the feature codes, the float scalars and the integer flags."""
+    p = config.plume
+    bounds = np.array([config.mu_bounds, config.alpha_bounds, config.beta_bounds], dtype=float)
+    features = np.array([core_kernel.FEATURES.index(f) for f in config.observations], dtype=np.int64)
+    scalars = np.array([config.memory_threshold, config.step_duration, config.memory_horizon,
+                        np.exp(-config.step_duration / config.trace_tau), config.success_radius, p.x_min, p.x_max,
+                        p.y_min, p.y_max, config.reward_c0, config.success_reward, config.boundary_penalty,
+                        config.step_penalty], dtype=float)  # fmt: skip
+    flags = np.array([config.reward == "authors", config.end_when_all_found, config.max_steps], dtype=np.int64)
+    levy = (float(config.levy_min_step), float(config.max_step), float(config.max_turn))
+    return core_kernel.ACTION_MODELS.index(config.action_model), bounds, levy, features, scalars, flags
 
 
 class SearchCore:
@@ -65,6 +84,7 @@ class SearchCore:
         self.memory = bool({"since_detection", "travel", "trace"} & set(config.observations))  # kept only if observed
         self.obs_size = self.obs_bounds[0].size
         self.t = np.zeros(batch_size, dtype=np.int64)  # (B,) steps since each world's reset
+        self._kernel_args: tuple | None = None  # the config as the compiled step's arguments, made on first use
 
     # ----------------------------------------------------------------------------------------- reset
     def reset(self, seed: int | Sequence[int], plume_seed: int | Sequence[int] | None = None,
@@ -156,6 +176,13 @@ class SearchCore:
                              f"got {actions.shape}")  # fmt: skip
         if not np.isfinite(actions[act]).all():
             raise ValueError("actions of running robots must be finite (NaN or inf given)")
+        if compiled.USE_NUMBA:
+            return self._step_compiled(actions, act)
+        return self._step_numpy(actions, act)
+
+    def _step_numpy(self, actions: np.ndarray, act: np.ndarray) -> tuple[np.ndarray, ...]:
+        """``step`` in numpy: the readable statement, and the oracle of its compiled twin (``core_kernel``)."""
+        cfg = self.config
         actions = np.minimum(np.maximum(np.where(act[..., None], actions, 0.0), -1.0), 1.0)  # np.clip, faster
         upwind = upwind_direction(self.wind)
         counters = self._robot_counters()[..., None]  # (B, N, 1)
@@ -195,6 +222,34 @@ class SearchCore:
         truncated = finished & (self.status == TRUNCATED)
         self.obs = np.where(act[..., None], observe(self), self.obs)  # finished robots keep their last one
         return self.obs, reward, finished & ~truncated, truncated
+
+    def _step_compiled(self, actions: np.ndarray, act: np.ndarray) -> tuple[np.ndarray, ...]:
+        """``step`` through the compiled kernels of ``odor_marl.core_kernel``, bit-identical to ``_step_numpy``."""
+        cfg, (b, n) = self.config, act.shape
+        if self._kernel_args is None:
+            self._kernel_args = kernel_arguments(cfg)
+        model, bounds, levy, features, scalars, flags = self._kernel_args
+        # new arrays where the numpy step binds new ones (a caller may hold the old observations or positions);
+        # path, steps and status change in place in both
+        self.heading, self.pos = self.heading.copy(), self.pos.copy()
+        upwind, moved, length = np.empty((b, n)), np.empty((b, n, 2)), np.empty((b, n))
+        core_kernel.move(actions, act, self.heading, self.pos, self.path, self.steps, self.wind, self._keys, self.t,
+                         model, bounds, *levy, upwind, moved, length)  # fmt: skip
+        self.plume.advance(cfg.step_duration)
+        self.t = self.t + 1
+        new_reading, new_wind = self._sense(), self.plume.wind_at(self.pos)
+        for name in _REBOUND + (_MEMORY if self.memory else ()):
+            setattr(self, name, getattr(self, name).copy())
+        reward, terminated, truncated = np.empty((b, n)), np.empty((b, n), bool), np.empty((b, n), bool)
+        bad = core_kernel.settle(act, new_reading, new_wind, upwind, moved, length, self.pos, self.heading,
+                                 self.reading, self.prev_reading, self.wind, self.memory, self.since, self.trace,
+                                 self.travel, self.travel_start, self.sources, self.found_by, self.found_step,
+                                 self.found_source, self.status, self.steps, self.t, self.obs, features,
+                                 cfg.n_neighbours, *self.obs_bounds, scalars, flags, reward, terminated,
+                                 truncated)  # fmt: skip
+        if bad >= 0:
+            self._check_finite()
+        return self.obs, reward, terminated, truncated
 
     def blind_observation(self) -> np.ndarray:
         """(B, N, D) the observations a robot that has never smelled anything would have now (``observe``)."""
@@ -263,7 +318,7 @@ class SearchCore:
     def distance_overhead(self) -> tuple[np.ndarray, np.ndarray]:
         """(B, N) straight-line distance from start to the current position, and path length / that
         (the paper's distance overhead; NaN where the straight line is 0)."""
-        straight = np.linalg.norm(self.pos - self.start, axis=-1)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            overhead = np.where(straight > 0, self.path / straight, np.nan)
+        d = self.pos - self.start
+        straight = np.sqrt(d[..., 0] * d[..., 0] + d[..., 1] * d[..., 1])  # np.linalg.norm's sum, without its cost
+        overhead = np.divide(self.path, straight, out=np.full_like(straight, np.nan), where=straight > 0)
         return straight, overhead

@@ -1,5 +1,6 @@
 """The live plume against a plume bank, side by side in one run: a 60-step ``paper`` episode through the
-ParallelEnv (reset included) and the batched core at B = 200 worlds (reset, then steps).
+ParallelEnv (reset included), with the compiled ``SearchCore.step`` and with its numpy statement, and the batched
+core at B = 200 worlds (reset, then steps).
 
     python scripts/bench_bank.py                          # ~3 minutes on a 2-core machine
     python scripts/bench_bank.py --repeats 3 --core-steps 20 --bank results/bank_paper
@@ -22,6 +23,7 @@ import tempfile
 import time
 from pathlib import Path
 
+import odor_marl  # noqa: F401  isort: skip  (first: it pins the numeric code paths before numpy and torch load)
 import numpy as np
 import torch
 
@@ -32,9 +34,12 @@ from odor_marl.plume import write_bank
 PRESET = "paper"
 
 
-def episode_s(model: str, seed: int) -> float:
-    """Seconds of one full episode (reset included) of the ParallelEnv on plume ``model``."""
+def episode_s(model: str, seed: int, compiled_step: bool = True) -> float:
+    """Seconds of one full episode (reset included) of the ParallelEnv on plume ``model``; ``compiled_step``
+    False: the core steps through its numpy statement (the plume stays compiled)."""
     env = parallel_env(PRESET, model=model, action_model="direct")
+    if not compiled_step:
+        env.core._step_compiled = env.core._step_numpy
     still = np.array([0.0, -1.0])  # the direct model's no-move action
     start = time.perf_counter()
     env.reset(seed=seed)
@@ -79,10 +84,12 @@ def main(argv: list[str] | None = None) -> dict:
     size = sum(f.stat().st_size for f in folder.iterdir())
     realisations = int(np.load(folder / "n_live.npy", mmap_mode="r").shape[0])
     bank = f"bank:{folder}"
-    times: dict[str, list[float]] = {"live": [], "bank": [], "gaussian": []}
-    for rep in range(args.repeats):  # interleaved, so a change of load hits every plume alike
-        for model, key in (("filament", "live"), (bank, "bank"), ("gaussian", "gaussian")):
+    plumes = (("filament", "live"), (bank, "bank"), ("gaussian", "gaussian"))
+    times: dict[str, list[float]] = {f"{k}{s}": [] for _, k in plumes for s in ("", ", numpy step")}
+    for rep in range(args.repeats):  # interleaved, so a change of load hits every case alike
+        for model, key in plumes:
             times[key].append(episode_s(model, rep))
+            times[f"{key}, numpy step"].append(episode_s(model, rep, compiled_step=False))
     core: dict[str, list[tuple[float, float]]] = {"live": [], "bank": []}
     for _ in range(args.core_repeats):
         for model, key in (("filament", "live"), (bank, "bank")):
@@ -92,6 +99,12 @@ def main(argv: list[str] | None = None) -> dict:
     med = {k: statistics.median(v) for k, v in times.items()}
     reset = {k: statistics.median(r for r, _ in v) for k, v in core.items()}
     step = {k: statistics.median(s for _, s in v) for k, v in core.items()}
+    print("| ParallelEnv episode, 60 steps, reset incl. | compiled step | numpy step | numpy / compiled |")
+    print("|---|---|---|---|")
+    for _, key in plumes:
+        slow = med[f"{key}, numpy step"]
+        print(f"| {key} plume | {med[key]:.4g} s | {slow:.4g} s | {slow / med[key]:.1f}x |")
+    print()
     rows = [
         ("ParallelEnv episode, 60 steps, reset incl.", med["live"], med["bank"], "s"),
         (f"SearchCore reset, B = {args.batch}", reset["live"], reset["bank"], "s"),

@@ -9,7 +9,7 @@ if [ ! -x "$venv/bin/python" ]; then
 fi
 if [ ! -f "$stamp" ] || [ "$root/pyproject.toml" -nt "$stamp" ]; then
   "$venv/bin/python" -m pip install --quiet --upgrade pip
-  "$venv/bin/python" -m pip install --quiet -e "$root[dev,torchrl,sb3,skrl,ray]"
+  "$venv/bin/python" -m pip install --quiet -e "$root[dev,docs,torchrl,sb3,skrl,ray]"
   touch "$stamp"
 fi
 export PATH="$venv/bin:$PATH"

@@ -9,7 +9,7 @@
 The working tree is left alone: the files git knows about (tracked, plus untracked ones that are not
 ignored) are copied to a temporary folder, a ``[tool.mutmut]`` section is appended to the copy's
 pyproject.toml, and mutmut runs there. Per module it mutates that one file (for ``odor_marl/core.py`` only
-the reward code, ``SearchCore.step`` and ``SearchCore._outcomes``), runs the test files listed in
+the reward code, ``SearchCore._step_numpy`` and ``SearchCore._outcomes``), runs the test files listed in
 ``TARGETS`` once to learn which tests call which function (mutmut's stats phase), and then tests each
 mutant against the tests that call the mutated function only. It prints the counts, the score
 killed / (total - skipped) and the surviving mutants with their diffs, and writes
@@ -97,9 +97,12 @@ TARGETS: dict[str, Target] = {
                 "tests/test_env_rules.py",
                 "tests/test_env_api.py",
                 "tests/test_known_rewards.py",
+                "tests/test_core_kernel.py",
             ),  # fmt: skip
-            functions=("SearchCore.step", "SearchCore._outcomes"),
-            note="the rewards: SearchCore.step, _outcomes",
+            # the numpy statement of the step; the tests above run the compiled kernel by default, which
+            # tests/test_core_kernel.py ties to it bit for bit (a mutant there changes the episodes)
+            functions=("SearchCore._step_numpy", "SearchCore._outcomes"),
+            note="the rewards: SearchCore._step_numpy, _outcomes",
         ),
         Target(
             "mcofis/model.py",
@@ -564,13 +567,13 @@ EQUIVALENT: dict[str, list[Equivalent]] = {
             for op in ("<= 0", "< 1")
         ),
         Equivalent(
-            "SearchCore.step",
+            "SearchCore._step_numpy",
             "actions = np.minimum(np.maximum(np.where(act[..., None], actions, 1.0), -1.0), 1.0)  # np.clip, faster",
             "finished robots' decoded heading and length are discarded by np.where(act, ...) either way",
         ),
         *(
             Equivalent(
-                "SearchCore.step",
+                "SearchCore._step_numpy",
                 line,
                 "the counters become float64 holding the same integers (< 2^53), and uniform() casts them back "
                 "to uint64",
@@ -581,7 +584,7 @@ EQUIVALENT: dict[str, list[Equivalent]] = {
             )
         ),
         Equivalent(
-            "SearchCore.step",
+            "SearchCore._step_numpy",
             "rnd = uniform(self._keys[:, _LEVY, None, None], counters * np.uint64(2) + np.arange(3, dtype=np.uint64))",
             "draws a third number per robot that decode never reads; the counter-based generator has no "
             "state, so rnd[..., 0] and rnd[..., 1] are unchanged",

@@ -10,29 +10,47 @@ import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 from pettingzoo.test import api_test, parallel_api_test
-from pettingzoo.utils.conversions import parallel_to_aec
 
 import odor_marl
 from odor_marl import make_config, parallel_env
 from odor_marl.core import FOUND, STATUS
 
-PRESET_NAMES = ["paper", "paper_test", "multi_4x2", "multi_8x3"]
+#: Every preset and task: PettingZoo's six tests run on each (``test_pettingzoo_tests``).
+PRESET_NAMES = sorted(odor_marl.PRESETS)
+
+
+@pytest.mark.parametrize("name", PRESET_NAMES)
+def test_pettingzoo_tests(name):
+    """PettingZoo's own tests on ``name``: the parallel API in both agent modes, the AEC API, both seed tests
+    (the same seed gives the same episodes, infos included: no NaN placeholder that never equals itself),
+    ``max_cycles_test`` (through ``odor_search_v0``, whose ``max_cycles`` is the step limit) and
+    ``render_test``. Cycles are few: each test's checks hold from the first step, and the long-episode
+    behaviour is tested elsewhere (``test_env_rules.py``)."""
+    from functools import partial
+    from types import SimpleNamespace
+
+    from pettingzoo.test import max_cycles_test, parallel_seed_test, render_test, seed_test
+
+    from odor_marl import odor_search_v0
+
+    for frozen in (False, True):
+        env = parallel_env(name, frozen_agents=frozen)
+        parallel_api_test(env, num_cycles=40)
+        space = env.observation_space("robot_0")
+        assert space.dtype == np.float32 and np.isfinite(space.low).all() and np.isfinite(space.high).all()
+        assert space == env.observation_space(env.possible_agents[-1])
+    api_test(odor_marl.env(name), num_cycles=20)
+    parallel_seed_test(partial(parallel_env, name), num_cycles=20)
+    seed_test(partial(odor_marl.env, name), num_cycles=20)
+    max_cycles_test(SimpleNamespace(parallel_env=partial(odor_search_v0.parallel_env, name),
+                                    env=partial(odor_search_v0.env, name)))  # fmt: skip
+    render_test(lambda render_mode=None: odor_marl.env(name, render_mode=render_mode, max_steps=3))
 
 
 @pytest.mark.parametrize("frozen", [False, True])
-@pytest.mark.parametrize("name", PRESET_NAMES)
-def test_parallel_api(name, frozen):
-    env = parallel_env(name, frozen_agents=frozen)
-    parallel_api_test(env, num_cycles=200)
-    assert env.observation_space("robot_0").dtype == np.float32
-    assert all(np.isfinite(env.observation_space(a).low).all() for a in env.possible_agents)
-    assert all(np.isfinite(env.observation_space(a).high).all() for a in env.possible_agents)
-    assert env.observation_space("robot_0") == env.observation_space(env.possible_agents[-1])
-
-
 @pytest.mark.parametrize("name", ["paper", "multi_4x2"])
-def test_aec_api(name):
-    api_test(parallel_to_aec(parallel_env(name)), num_cycles=100)
+def test_parallel_api_over_whole_episodes(name, frozen):
+    parallel_api_test(parallel_env(name, frozen_agents=frozen), num_cycles=200)
 
 
 def test_gymnasium_env_passes_the_checker():
@@ -250,24 +268,7 @@ def test_the_pettingzoo_module_convention():
     assert env.render("rgb_array").ndim == 3  # RLlib passes the mode
 
 
-SEEDED = ["paper", "multi_4x2", "search_lateral_v0", "search_two_sources_v0"]
-
-
-@pytest.mark.parametrize("name", SEEDED)
-def test_pettingzoo_seed_tests(name):
-    """PettingZoo's own seed tests: the same seed gives the same episodes (observations, rewards, infos: no
-    NaN placeholder that would never equal itself), AEC and parallel."""
-    from functools import partial
-
-    from pettingzoo.test import parallel_seed_test, seed_test
-
-    parallel_seed_test(partial(parallel_env, name), num_cycles=60)
-    seed_test(partial(odor_marl.env, name), num_cycles=60)
-
-
-def test_env_is_the_aec_factory_and_render_test_passes():
-    from pettingzoo.test import render_test
+def test_env_is_the_aec_factory():
     from pettingzoo.utils.env import AECEnv
 
     assert isinstance(odor_marl.env("paper"), AECEnv) and odor_marl.env is odor_marl.aec_env
-    render_test(lambda render_mode=None: odor_marl.env("multi_4x2", render_mode=render_mode, max_steps=5))

@@ -233,3 +233,24 @@ def test_a_full_disk_is_named_not_an_enforce_failure(tmp_path, monkeypatch):
     with pytest.raises(OSError, match="could not write .*x.pt .*MiB free on its disk"):
         save_tensors(tmp_path / "x.pt", "kind", 1, {})
     assert not list(tmp_path.iterdir())
+
+
+def test_every_option_has_help_that_shows_its_default():
+    import argparse
+
+    from experiments.cli import build_parser
+
+    missing = []
+
+    def walk(parser, name):
+        for action in parser._actions:
+            if isinstance(action, argparse._SubParsersAction):
+                for sub, child in action.choices.items():
+                    walk(child, f"{name} {sub}")
+            elif not isinstance(action, argparse._HelpAction):
+                text = action.help or ""
+                if not text or (action.default not in (None, False, []) and "default" not in text):
+                    missing.append(f"{name} {'/'.join(action.option_strings) or action.dest}")
+
+    walk(build_parser(), "odor-marl")
+    assert not missing, missing

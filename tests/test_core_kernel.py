@@ -1,0 +1,56 @@
+"""The compiled ``SearchCore.step`` (``odor_marl.core_kernel``) is bit-identical to its numpy statement: every
+output and every piece of state after every step, on configs that reach every branch (the three action models,
+every observation feature, several robots and sources, the authors' reward, sensor noise, a detection threshold,
+partial resets), and it leaves the arrays a caller holds (the last observations) alone, as the numpy step does."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from odor_marl import SearchCore, make_config
+
+STATE = ("pos", "heading", "path", "steps", "status", "reading", "prev_reading", "wind", "found_by", "found_step",
+         "found_source", "since", "trace", "travel", "travel_start", "obs", "t")  # fmt: skip
+ALL_FEATURES = ["concentration", "concentration_change", "wind", "heading", "position", "neighbours",
+                "since_detection", "travel", "trace", "upwind_heading"]  # fmt: skip
+CASES = {
+    "paper": ("paper", {}),
+    "multi_4x2": ("multi_4x2", {}),
+    "two sources, direct": ("search_two_sources_v0", {"action_model": "direct"}),
+    "team, wind model, every feature": ("search_team_v0", {"action_model": "wind", "observations": ALL_FEATURES,
+                                                           "n_robots": 3, "n_neighbours": 2}),  # fmt: skip
+    "authors' reward, noise, threshold": ("paper", {"reward": "authors", "sensor_noise": 0.5,
+                                                    "detection_threshold": 0.05, "max_step": 2.0}),  # fmt: skip
+    "multi_8x3, all found does not end": ("multi_8x3", {"end_when_all_found": False, "success_radius": 6.0}),
+}
+
+
+@pytest.mark.parametrize("case", CASES)
+def test_the_compiled_step_equals_the_numpy_step(case):
+    name, overrides = CASES[case]
+    config = make_config(name, **overrides)
+    cores = [SearchCore(config, 5), SearchCore(config, 5)]
+    for core in cores:
+        core.reset(seed=11)
+    rng = np.random.default_rng(3)
+    for step in range(config.max_steps + 5):
+        actions = rng.uniform(-1.4, 1.4, (5, config.n_robots, config.action_size))  # out-of-range values clip
+        numpy_out = cores[0]._step_numpy(actions, cores[0].active)
+        compiled_out = cores[1]._step_compiled(actions, cores[1].active)
+        for a, b in zip(numpy_out, compiled_out, strict=True):
+            assert a.dtype == b.dtype and np.array_equal(a, b), (case, step)
+        for field in STATE:
+            assert np.array_equal(getattr(cores[0], field), getattr(cores[1], field)), (case, step, field)
+        if step == 20:  # two worlds restart alone, the others go on
+            for core in cores:
+                core.reset(seed=[40, 41], worlds=[1, 3])
+    assert (cores[1].status != 0).any()  # episodes ended on the way
+
+
+def test_the_compiled_step_leaves_the_last_observations_alone():
+    core = SearchCore(make_config("multi_4x2"), 2)
+    first = core.reset(seed=0)
+    kept = first.copy()
+    out = core._step_compiled(np.zeros((2, 4, 3)), core.active)
+    assert np.array_equal(first, kept) and out[0] is not first

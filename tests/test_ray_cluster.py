@@ -1,0 +1,81 @@
+"""The studies on a real Ray cluster: ``ray start --head`` and a second node on this machine (one CPU each), then
+the reproduction (its seeds as units) and the multi-robot study at toy sizes with ``--address``: the same results
+as in turn. The fixture's ``ray stop --force`` ends every Ray process of this machine, as ``ray stop`` does."""
+
+from __future__ import annotations
+
+import json
+import shutil
+import socket
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ray = pytest.importorskip("ray")
+
+from experiments.reproduce import default_tree, reproduce  # noqa: E402
+from experiments.settings import apply  # noqa: E402
+
+TOY = apply(default_tree(), {"teacher_trials": 4, "episodes": 4, "snapshot_every": 2, "test_trials": 8,
+                             "ceiling_trials": 4})  # fmt: skip
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.fixture(scope="module")
+def cluster(tmp_path_factory):
+    cli = shutil.which("ray", path=str(Path(sys.executable).parent)) or shutil.which("ray")
+    if cli is None:
+        pytest.skip("the ray command is not installed")
+    ray.shutdown()  # a driver connected to an earlier local Ray would otherwise stay on it
+    port = _free_port()
+    common = ["--num-cpus=1", "--disable-usage-stats"]
+    head = [cli, "start", "--head", f"--port={port}", "--include-dashboard=false",
+            f"--temp-dir={tmp_path_factory.mktemp('ray')}", *common]  # fmt: skip
+    subprocess.run(head, check=True, capture_output=True)
+    try:
+        subprocess.run([cli, "start", f"--address=127.0.0.1:{port}", *common], check=True, capture_output=True)
+        yield f"127.0.0.1:{port}"
+    finally:
+        ray.shutdown()
+        subprocess.run([cli, "stop", "--force"], capture_output=True)
+
+
+def _alive_nodes() -> int:
+    return sum(node["Alive"] for node in ray.nodes())
+
+
+def test_the_reproduction_on_a_cluster_equals_the_sequential_run(cluster, tmp_path):
+    quiet = lambda *_: None  # noqa: E731
+    reproduce(tmp_path / "seq", 2, TOY, log=quiet)
+    reproduce(tmp_path / "ray", 2, TOY, log=quiet, backend="ray", address=cluster)
+    assert _alive_nodes() == 2 and ray.cluster_resources()["CPU"] == 2  # it ran on the two-node cluster
+    ray.shutdown()
+    for name in ("summary.json", "seed_0/evaluation/outcomes.json", "seed_1/evaluation/outcomes.json"):
+        assert json.loads((tmp_path / "ray" / name).read_text()) == json.loads((tmp_path / "seq" / name).read_text())
+    for arm in ("supervised_rl", "rl_only"):  # the trained actors, byte for byte
+        assert (tmp_path / "ray" / "seed_1" / arm / "actor.pt").read_bytes() == (
+            tmp_path / "seq" / "seed_1" / arm / "actor.pt").read_bytes()
+
+
+def test_the_multi_robot_study_on_a_cluster_equals_the_sequential_run(cluster, tmp_path):
+    from experiments.multi import default_tree as multi_tree
+    from experiments.multi import run_units
+
+    tiny = {"robots": [1, 2], "sources": [1], "seeds": 1, "teacher_trials": 4, "episodes": 4, "worlds": 2,
+            "test_trials": 6, "methods": ["teacher", "bc", "bc + iddpg (shared)"]}  # fmt: skip
+    tree = apply(multi_tree(), tiny)
+    seq = run_units(tmp_path / "seq", tree["multi"], tree["ddpg"], log=lambda *_: None)
+    on_ray = apply(tree, {"backend": "ray", "address": cluster})
+    units = run_units(tmp_path / "ray", on_ray["multi"], on_ray["ddpg"], log=lambda *_: None)
+    ray.shutdown()
+    assert units.keys() == seq.keys()
+    for key, value in units.items():
+        assert value.pop("seconds") > 0 and seq[key].pop("seconds") > 0  # wall time, the one thing that may differ
+        assert value == seq[key]
