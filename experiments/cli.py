@@ -205,19 +205,38 @@ def user_errors() -> tuple[type[BaseException], ...]:
             zipfile.BadZipFile)  # fmt: skip
 
 
+#: The commands whose settings are the env's alone (``SearchConfig`` / ``PlumeConfig``): ``check_settings``
+#: resolves them before the command loads torch and the kernels.
+ENV_COMMANDS = ("evaluate_command", "collect", "episode", "plume_bank")
+
+
+def check_settings(args: argparse.Namespace) -> None:
+    """Resolve ``--config`` and ``--set`` of an env-only command (``ENV_COMMANDS``, ``plume``), raising its
+    config error; the command resolves them again with the same functions (``experiments.settings``)."""
+    if args.func not in (*ENV_COMMANDS, "plume"):
+        return
+    from experiments import settings
+
+    if args.func == "plume":
+        settings.plume_config(args.noise, args.set)
+    else:
+        settings.search_config(args.config, args.set)
+
+
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)  # --help and usage errors end here, before the library loads
     try:
         from odor_marl import numerics  # first: it pins numpy's, torch's and MKL's code paths before they load
 
         numerics.pin()
+        from odor_marl.plume import allow_imports
+
+        allow_imports(args.allow_import)
+        check_settings(args)  # a config error's one line comes before torch and the compiled kernels load
         import numba
         import torch
 
         from experiments import commands
-        from odor_marl.plume import allow_imports
-
-        allow_imports(args.allow_import)
 
         torch.set_num_threads(max(1, args.threads))
         numba.set_num_threads(min(max(1, args.threads), numba.config.NUMBA_NUM_THREADS))  # the plume's worlds

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 import time
-from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -27,21 +26,19 @@ from odor_marl.datasets import collect_pairs, save_pairs
 from odor_marl.evaluation import evaluate, median_success_trial, paired_test, record_plume, save_results
 from odor_marl.io import write_json
 from odor_marl.observations import odour_columns
-from odor_marl.plume.config import PlumeConfig
 from odor_marl.seeds import BENCHMARK_FIRST
 
 
 def _search(args: argparse.Namespace):
     """The command's SearchConfig: ``--config`` plus ``--set``."""
-    return settings.apply({"search": make_config(args.config)}, settings.parse_set(args.set))["search"]
+    return settings.search_config(args.config, args.set)
 
 
 def plume(args: argparse.Namespace) -> int:
     from odor_marl.plume.filament import FilamentPlume
     from odor_marl.plume.render import save_animation, save_snapshot
 
-    config = settings.apply({"plume": replace(PlumeConfig(), noise_integration=args.noise)},
-                            settings.parse_set(args.set))["plume"]  # fmt: skip
+    config = settings.plume_config(args.noise, args.set)
     out = Path(args.out)
     write_json(out / "config.json", {"seed": args.seed, "plume": config.to_dict(), "numerics": numerics.record()})
     live = FilamentPlume(config)

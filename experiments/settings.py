@@ -73,6 +73,20 @@ def apply(tree: Tree, overrides: dict[str, Any]) -> Tree:
     return out
 
 
+def search_config(config: str, pairs: list[str]) -> SearchConfig:
+    """The env's config of a command: ``--config`` (a preset or file) with ``--set`` pairs."""
+    return apply({"search": make_config(config)}, parse_set(pairs))["search"]
+
+
+def plume_config(noise: str, pairs: list[str]) -> PlumeConfig:
+    """``odor-marl plume``'s config: the default plume with ``--noise`` and ``--set`` pairs; it renders the live
+    filament model, so another ``model`` is refused."""
+    config = apply({"plume": dataclasses.replace(PlumeConfig(), noise_integration=noise)}, parse_set(pairs))["plume"]
+    if config.model != "filament":
+        raise ValueError(f"model = {config.model!r}: odor-marl plume renders the live filament model only")
+    return config
+
+
 def to_dict(tree: Tree) -> dict[str, Any]:
     """The tree as plain data (what runs write beside their results)."""
     out = {}

@@ -24,7 +24,7 @@ from odor_marl.checks import (
     load_yaml,  # fmt: skip
 )
 from odor_marl.plume.config import PlumeConfig, steps
-from odor_marl.plume.factory import plume_class
+from odor_marl.plume.factory import check_model
 from odor_marl.seeds import TEST_OFFSET
 from odor_marl.tasks import benchmark_presets
 
@@ -125,7 +125,7 @@ class SearchConfig:
             object.__setattr__(self, "plume", task_plume(**self.plume))
         if not isinstance(self.plume, PlumeConfig):
             raise ValueError(f"plume must be a PlumeConfig or a dict of its fields, got {type(self.plume).__name__}")
-        plume_class(self.plume.model)  # an unknown plume model is refused here, naming the field
+        check_model(self.plume.model)  # an unknown plume model is refused here, naming the field
         if isinstance(self.observations, str):  # "concentration,concentration_change" from a command line
             names = tuple(o.strip() for o in self.observations.split(",") if o.strip())
             object.__setattr__(self, "observations", names)

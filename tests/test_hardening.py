@@ -193,6 +193,21 @@ def test_the_command_line_starts_without_the_library():
     assert out.strip().splitlines()[-1] == "[]"
 
 
+@pytest.mark.parametrize("argv", [["evaluate", "--set", "gama=0.5"], ["collect", "--set", "noise_gain=-1"],
+                                  ["episode", "--config", "nope"], ["plume", "--set", "model=nope"],
+                                  ["plume-bank", "--out", "b", "--set", "max_steps=0"]])  # fmt: skip
+def test_a_config_error_of_an_env_command_loads_neither_torch_nor_the_kernels(argv):
+    """The one-line error comes from ``cli.check_settings`` before the command imports torch, numba or the
+    plume's kernels (odor_marl's names load their modules on first use)."""
+    import subprocess
+    import sys
+
+    code = (f"import sys; from experiments import cli\nassert cli.main({argv!r}) == 2\n"
+            "print(sorted(m for m in ('torch', 'numba', 'odor_marl.plume.kernel', 'matplotlib') if m in sys.modules))")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert done.stdout.strip().splitlines()[-1] == "[]" and "error:" in done.stderr
+
+
 @pytest.mark.parametrize("argv, message", [
     (["evaluate", "--seed", str(2**63), "--trials", "2"], "argument --seed: 9223372036854775808 is outside [0, 2**62)"),
     (["collect", "--seed", "-1"], "argument --seed: -1 is outside"),

@@ -1,12 +1,25 @@
-"""The plume world: Farrell et al. (2002) wind and filament (puff) odour model, batched over worlds."""
+"""The plume world: Farrell et al. (2002) wind and filament (puff) odour model, batched over worlds.
 
-from odor_marl.plume.bank import BankPlume, write_bank
-from odor_marl.plume.config import PlumeConfig
-from odor_marl.plume.factory import allow_imports, make_plume, register_plume
-from odor_marl.plume.filament import FilamentPlume
-from odor_marl.plume.gaussian import GaussianPlume
-from odor_marl.plume.protocol import PlumeModel
-from odor_marl.plume.recorded import RecordedPlume
+The names below load their modules on first use (PEP 562), so a config can be read and checked without
+loading the compiled kernels.
+"""
 
-__all__ = ["BankPlume", "FilamentPlume", "GaussianPlume", "PlumeConfig", "PlumeModel", "RecordedPlume", "allow_imports",
-           "make_plume", "register_plume", "write_bank"]  # fmt: skip
+from importlib import import_module
+
+#: Each public name and the module that holds it.
+_HOMES = {"BankPlume": "bank", "write_bank": "bank", "PlumeConfig": "config", "allow_imports": "factory",
+          "make_plume": "factory", "register_plume": "factory", "FilamentPlume": "filament",
+          "GaussianPlume": "gaussian", "PlumeModel": "protocol", "RecordedPlume": "recorded"}  # fmt: skip
+__all__ = sorted(_HOMES)
+
+
+def __getattr__(name: str):
+    if name in _HOMES:
+        value = getattr(import_module(f"odor_marl.plume.{_HOMES[name]}"), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'odor_marl.plume' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted([*globals(), *_HOMES])

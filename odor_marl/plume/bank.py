@@ -34,6 +34,7 @@ from tqdm.auto import tqdm
 from odor_marl.checks import check_int, check_number
 from odor_marl.io import write_json
 from odor_marl.plume.config import PlumeConfig, steps
+from odor_marl.plume.factory import bank_folder
 from odor_marl.plume.filament import MAX_SEED, FilamentPlume, PuffQueries, world_seeds
 from odor_marl.plume.puffs import PuffSet
 from odor_marl.plume.recorded import RecordedPlume
@@ -41,7 +42,6 @@ from odor_marl.plume.wind import WindField
 
 FORMAT = "odor_marl.plume_bank"
 VERSION = 1
-PREFIX = "bank:"
 #: Fields that only scale or truncate the queries: the stored states do not depend on them, so a bank
 #: serves every value (the replay answers with the requesting config's).
 QUERY_FIELDS = ("model", "sensor_scale", "conc_cutoff", "puff_mol_amount")
@@ -54,13 +54,6 @@ MAX_META_BYTES = 1 << 20
 MAX_BANK_BYTES = 64 << 30
 #: The marker a writer leaves in its ``.NAME.partial`` folder: only a folder holding it is ever deleted.
 MARKER = ".odor_marl_bank_writer"
-
-
-def bank_folder(model: str) -> Path:
-    """The folder a ``"bank:PATH"`` model string names."""
-    if not model.startswith(PREFIX) or not model[len(PREFIX) :].strip():
-        raise ValueError(f"plume model = {model!r}: a bank is named 'bank:PATH' with PATH its folder")
-    return Path(model[len(PREFIX) :]).expanduser()
 
 
 def write_bank(path: str | Path, config: PlumeConfig, realisations: int, n_intervals: int, interval: float = 1.0,

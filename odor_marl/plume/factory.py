@@ -12,16 +12,40 @@ also take the episode's length (``n_intervals`` steps of ``interval`` s).
 from __future__ import annotations
 
 import importlib
+from pathlib import Path
 
-from odor_marl.plume.bank import PREFIX, BankPlume, bank_folder
 from odor_marl.plume.config import PlumeConfig
-from odor_marl.plume.filament import FilamentPlume
-from odor_marl.plume.gaussian import GaussianPlume
 from odor_marl.plume.protocol import PlumeModel
-from odor_marl.plume.recorded import RecordedPlume
 
-_MODELS: dict[str, type] = {"filament": FilamentPlume, "gaussian": GaussianPlume}
+#: The built-in models by name, imported when first named (a config is checked without loading the kernels).
+_BUILTIN = {"filament": ("odor_marl.plume.filament", "FilamentPlume"),
+            "gaussian": ("odor_marl.plume.gaussian", "GaussianPlume"),
+            "recorded": ("odor_marl.plume.recorded", "RecordedPlume")}  # fmt: skip
+_MODELS: dict[str, type] = {}  # registered in code (register_plume)
 _imports = {"allowed": False}
+#: ``PlumeConfig.model`` of a plume bank: "bank:PATH".
+BANK_PREFIX = "bank:"
+
+
+def bank_folder(model: str) -> Path:
+    """The folder a ``"bank:PATH"`` model string names."""
+    if not model.startswith(BANK_PREFIX) or not model[len(BANK_PREFIX) :].strip():
+        raise ValueError(f"plume model = {model!r}: a bank is named 'bank:PATH' with PATH its folder")
+    return Path(model[len(BANK_PREFIX) :]).expanduser()
+
+
+def check_model(model: str) -> None:
+    """Refuse a ``PlumeConfig.model`` string that names no model, without loading a built-in one (a config is
+    checked before the compiled kernels load)."""
+    if model.startswith(BANK_PREFIX):
+        bank_folder(model)
+    elif model not in _BUILTIN and model not in _MODELS:
+        plume_class(model)
+
+
+def _builtin(name: str) -> type:
+    module, cls = _BUILTIN[name]
+    return getattr(importlib.import_module(module), cls)
 
 
 def allow_imports(allowed: bool = True) -> None:
@@ -39,16 +63,18 @@ def register_plume(name: str, cls: type) -> None:
 def plume_class(model: str) -> type:
     """The class a ``PlumeConfig.model`` string names (``recorded``: ``RecordedPlume``; ``bank:PATH``:
     ``BankPlume``, the folder checked when the plume is made)."""
-    if model == "recorded":
-        return RecordedPlume
-    if model.startswith(PREFIX):
+    if model.startswith(BANK_PREFIX):
+        from odor_marl.plume.bank import BankPlume
+
         bank_folder(model)
         return BankPlume
     if model in _MODELS:
         return _MODELS[model]
+    if model in _BUILTIN:
+        return _builtin(model)
     module, sep, name = model.partition(":")
     if not sep:
-        raise ValueError(f"plume model = {model!r} is not one of {[*_MODELS, 'recorded']}, 'bank:PATH' or a "
+        raise ValueError(f"plume model = {model!r} is not one of {[*_BUILTIN, *_MODELS]}, 'bank:PATH' or a "
                          "'module:Class' path")  # fmt: skip
     if not _imports["allowed"]:
         raise ValueError(f"plume model = {model!r}: importing {module!r} would run its code; allow it with "
@@ -65,7 +91,7 @@ def plume_class(model: str) -> type:
 def make_plume(config: PlumeConfig, batch_size: int, n_intervals: int = 0, interval: float = 1.0) -> PlumeModel:
     """A fresh plume model of ``config.model`` for ``batch_size`` worlds."""
     cls = plume_class(config.model)
-    if cls in (RecordedPlume, BankPlume):
+    if config.model == "recorded" or config.model.startswith(BANK_PREFIX):
         return cls(config, batch_size, n_intervals, interval)
     try:
         plume = cls(config, batch_size)
