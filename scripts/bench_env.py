@@ -16,6 +16,7 @@ import platform
 import statistics
 import time
 
+import odor_marl  # noqa: F401  isort: skip  (first: it pins the numeric code paths before numpy loads)
 import numpy as np
 
 from odor_marl import SearchCore, make_config, parallel_env
