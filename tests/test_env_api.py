@@ -19,13 +19,31 @@ from odor_marl.core import FOUND, STATUS
 PRESET_NAMES = sorted(odor_marl.PRESETS)
 
 
+def _can_finish_within(config, steps: int) -> bool:
+    """Whether some start lets a robot reach the arena's edge or a source's disc within ``steps`` full steps."""
+    p, reach = config.plume, steps * config.max_step
+    (x0, x1), (y0, y1) = config.start_x, config.start_y
+    boxes = [(y0, y1), (-y1, -y0)] if config.start_mirror else [(y0, y1)]
+    edge = min(x0 - p.x_min, p.x_max - x1, min(lo for lo, _ in boxes) - p.y_min, p.y_max - max(hi for _, hi in boxes))
+    to_source = min(np.hypot(max(x0 - sx, 0.0, sx - x1), max(lo - sy, 0.0, sy - hi))
+                    for sx, sy in p.sources for lo, hi in boxes)  # fmt: skip
+    return edge <= reach or to_source <= reach + config.success_radius
+
+
+def test_which_presets_max_cycles_test_runs_on():
+    assert not _can_finish_within(make_config("paper"), 4) and not _can_finish_within(make_config("multi_8x3"), 4)
+    assert _can_finish_within(make_config("search_lateral_v0"), 4)  # starts 1 m from the edge
+    assert _can_finish_within(make_config("paper", start_x=(10.0, 12.0)), 4)  # starts 3 m from the source's disc
+
+
 @pytest.mark.parametrize("name", PRESET_NAMES)
 def test_pettingzoo_tests(name):
     """PettingZoo's own tests on ``name``: the parallel API in both agent modes, the AEC API, both seed tests
     (the same seed gives the same episodes, infos included: no NaN placeholder that never equals itself),
-    ``max_cycles_test`` (through ``odor_search_v0``, whose ``max_cycles`` is the step limit) and
-    ``render_test``. Cycles are few: each test's checks hold from the first step, and the long-episode
-    behaviour is tested elsewhere (``test_env_rules.py``)."""
+    ``max_cycles_test`` (through ``odor_search_v0``, whose ``max_cycles`` is the step limit; it assumes that no
+    agent finishes within its 4 cycles, so it runs where no robot can: not on the benchmark's tasks, whose robots
+    may start 1-2 m from the arena's edge) and ``render_test``. Cycles are few: each test's checks hold from the
+    first step, and the long-episode behaviour is tested elsewhere (``test_env_rules.py``)."""
     from functools import partial
     from types import SimpleNamespace
 
@@ -42,8 +60,9 @@ def test_pettingzoo_tests(name):
     api_test(odor_marl.env(name), num_cycles=20)
     parallel_seed_test(partial(parallel_env, name), num_cycles=20)
     seed_test(partial(odor_marl.env, name), num_cycles=20)
-    max_cycles_test(SimpleNamespace(parallel_env=partial(odor_search_v0.parallel_env, name),
-                                    env=partial(odor_search_v0.env, name)))  # fmt: skip
+    if not _can_finish_within(make_config(name), 4):  # max_cycles_test assumes no agent ends in its 4 cycles
+        max_cycles_test(SimpleNamespace(parallel_env=partial(odor_search_v0.parallel_env, name),
+                                        env=partial(odor_search_v0.env, name)))  # fmt: skip
     render_test(lambda render_mode=None: odor_marl.env(name, render_mode=render_mode, max_steps=3))
 
 
