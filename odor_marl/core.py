@@ -28,14 +28,12 @@ import numpy as np
 from odor_marl import core_kernel
 from odor_marl.actions import decode, rescale, upwind_direction
 from odor_marl.config import SearchConfig
+from odor_marl.core_kernel import ALL_FOUND, FOUND, LEFT, RUNNING, STATUS, TRUNCATED  # noqa: F401  (exported)
 from odor_marl.observations import feature_bounds, memory_start, memory_update, observe
 from odor_marl.plume import PlumeModel, compiled, make_plume
 from odor_marl.plume.filament import world_seeds
 from odor_marl.plume.rng import normal, stream_keys, uniform
 
-#: Robot status codes (``SearchCore.status``).
-STATUS = ("running", "found_source", "left_area", "truncated", "all_found")
-RUNNING, FOUND, LEFT, TRUNCATED, ALL_FOUND = range(len(STATUS))
 _START, _LEVY, _SENSOR = range(3)  # robot random streams (global stream numbers 3-5)
 #: The arrays the numpy step binds anew after the plume step (the compiled one copies them, then writes in place).
 _REBOUND = ("reading", "prev_reading", "wind", "obs", "found_by", "found_step", "found_source")
@@ -233,8 +231,8 @@ class SearchCore:
         # path, steps and status change in place in both
         self.heading, self.pos = self.heading.copy(), self.pos.copy()
         upwind, moved, length = np.empty((b, n)), np.empty((b, n, 2)), np.empty((b, n))
-        core_kernel.move(actions, act, self.heading, self.pos, self.path, self.steps, self.wind, self._keys, self.t,
-                         model, bounds, *levy, upwind, moved, length)  # fmt: skip
+        core_kernel.move(actions, act, self.heading, self.pos, self.path, self.steps, self.wind, self._keys[:, _LEVY],
+                         self.t, model, bounds, *levy, upwind, moved, length)  # fmt: skip
         self.plume.advance(cfg.step_duration)
         self.t = self.t + 1
         new_reading, new_wind = self._sense(), self.plume.wind_at(self.pos)

@@ -24,10 +24,11 @@ from odor_marl.plume.rng import uniform_scalar
 ACTION_MODELS = ("levy", "direct", "wind")
 FEATURES = ("concentration", "concentration_change", "wind", "heading", "position", "neighbours",
             "since_detection", "travel", "trace", "upwind_heading")  # fmt: skip
-RUNNING, FOUND, LEFT, TRUNCATED, ALL_FOUND = range(5)  # odor_marl.core.STATUS
+#: Robot status codes (``SearchCore.status``; ``odor_marl.core`` exports them).
+STATUS = ("running", "found_source", "left_area", "truncated", "all_found")
+RUNNING, FOUND, LEFT, TRUNCATED, ALL_FOUND = range(len(STATUS))
 _PI = np.pi
 _TWO_PI = 2 * np.pi
-_LEVY_STREAM = 1  # odor_marl.core._LEVY
 
 
 @numba.njit(cache=True)
@@ -45,7 +46,8 @@ def _rescale(a: float, low: float, high: float) -> float:
 def move(actions, active, heading, pos, path, steps, wind, keys, t, model, bounds, min_step, max_step, max_turn,
          upwind, moved, length):  # fmt: skip
     """The first half of a step, in place: ``heading``, ``pos``, ``path``, ``steps``; writes ``upwind`` (B, N),
-    ``moved`` (B, N, 2) and ``length`` (B, N). ``bounds`` (3, 2): mu, alpha, beta ranges; ``keys`` (B, 3)."""
+    ``moved`` (B, N, 2) and ``length`` (B, N). ``bounds`` (3, 2): mu, alpha, beta ranges; ``keys`` (B,): each
+    world's Levy stream key."""
     n_worlds, n_robots = active.shape
     for b in range(n_worlds):
         for n in range(n_robots):
@@ -57,8 +59,8 @@ def move(actions, active, heading, pos, path, steps, wind, keys, t, model, bound
             if model == 0:
                 a2 = min(max(actions[b, n, 2] if act else 0.0, -1.0), 1.0)
                 counter = np.uint64(t[b]) * np.uint64(n_robots) + np.uint64(n)
-                r0 = uniform_scalar(keys[b, _LEVY_STREAM], counter * np.uint64(2))
-                r1 = uniform_scalar(keys[b, _LEVY_STREAM], counter * np.uint64(2) + np.uint64(1))
+                r0 = uniform_scalar(keys[b], counter * np.uint64(2))
+                r1 = uniform_scalar(keys[b], counter * np.uint64(2) + np.uint64(1))
                 mu = _rescale(a0, bounds[0, 0], bounds[0, 1])
                 alpha = _rescale(a1, bounds[1, 0], bounds[1, 1])
                 beta = _rescale(a2, bounds[2, 0], bounds[2, 1])
