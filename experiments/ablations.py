@@ -21,6 +21,7 @@ import numpy as np
 from experiments.report import over_seeds, paired_over_seeds
 from experiments.reproduce import default_tree, reproduce
 from experiments.settings import apply
+from experiments.units import BACKENDS, RUNS_PER_PROCESS, Shared, run_units
 from experiments.variants import VARIANTS
 from odor_marl.checks import check_choice, check_int, coerce_numbers
 from odor_marl.io import atomic_path, write_json
@@ -29,13 +30,17 @@ from odor_marl.io import atomic_path, write_json
 @dataclass(frozen=True)
 class AblationConfig:
     """``variants`` (names in ``VARIANTS``) over ``seeds`` seeds in ``world``; ``base``: settings for every
-    variant first (``{key: value}`` as for ``--set``, e.g. smaller sizes for a quick look)."""
+    variant first (``{key: value}`` as for ``--set``, e.g. smaller sizes for a quick look); each variant's
+    reproduction stacks ``runs_per_process`` training runs (``odor-marl reproduce --runs-per-process``)."""
 
     world: str = "paper_calibrated"
     seeds: int = 5
     variants: tuple[str, ...] = tuple(VARIANTS)
     trials: str = "validation"
     base: tuple[tuple[str, object], ...] = ()
+    runs_per_process: int = RUNS_PER_PROCESS
+    backend: str = "sequential"  # the variants in turn, or as units on Ray (same results)
+    address: str | None = None
 
     def __post_init__(self) -> None:
         coerce_numbers(self)
@@ -47,6 +52,8 @@ class AblationConfig:
         for v in self.variants:
             check_choice("variants", v, list(VARIANTS))
         check_choice("trials", self.trials, ("test", "validation"))
+        check_int("runs_per_process", self.runs_per_process, 1, 10**4)
+        check_choice("backend", self.backend, BACKENDS)
 
 
 def folder_name(variant: str) -> str:
@@ -57,13 +64,10 @@ def ablations(out: str | Path, cfg: AblationConfig, log: Callable[[str], None] =
     """Run every variant's protocol into ``out/<variant>/`` (cached and resumable like ``reproduce``) and
     compare them; writes ``ablations.json``, ``ablations.md`` and ``fig_ablations.png``."""
     out = Path(out)
-    rows = {}
-    for variant in cfg.variants:
-        tree = apply(default_tree(), {**dict(cfg.base), "world": cfg.world, "reproduce.trials": cfg.trials})
-        tree = apply(tree, VARIANTS[variant])
-        reproduce(out / folder_name(variant), cfg.seeds, tree, log=lambda msg, v=variant: log(f"{v}: {msg}"))
-        summary = json.loads((out / folder_name(variant) / "summary.json").read_text())
-        rows[variant] = compare(summary)
+    shared = Shared((cfg, log if cfg.backend == "sequential" else None))  # on Ray a log would go nowhere
+    units = [(str(out), v, shared) for v in cfg.variants]
+    done = run_units(_variant, units, cfg.backend, cfg.address, label=lambda u: u[1], log=log)
+    rows = {u[1]: done[u] for u in units}
     result = {"config": asdict(cfg), "variants": VARIANTS, "rows": rows}
     write_json(out / "ablations.json", result)
     with atomic_path(out / "ablations.md") as tmp:
@@ -73,6 +77,17 @@ def ablations(out: str | Path, cfg: AblationConfig, log: Callable[[str], None] =
     plot_ablations({v: json.loads((out / folder_name(v) / "summary.json").read_text())["curve"] for v in rows},
                    out / "fig_ablations.png")  # fmt: skip
     return result
+
+
+def _variant(out: str, variant: str, shared: Shared) -> dict:
+    """One variant's protocol into ``out/<variant>/`` (a unit of ``experiments.units``; ``shared``: the
+    study's config and log) and its row."""
+    cfg, log = shared.value
+    tree = apply(default_tree(), {**dict(cfg.base), "world": cfg.world, "reproduce.trials": cfg.trials})
+    tree = apply(tree, VARIANTS[variant])
+    say = (lambda msg: log(f"{variant}: {msg}")) if log is not None else (lambda *_: None)
+    reproduce(Path(out) / folder_name(variant), cfg.seeds, tree, log=say, runs_per_process=cfg.runs_per_process)
+    return compare(json.loads((Path(out) / folder_name(variant) / "summary.json").read_text()))
 
 
 def compare(summary: dict) -> dict:

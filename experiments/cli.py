@@ -11,9 +11,11 @@ import zipfile
 
 #: What the parser shows without importing the library, so that ``--help`` and usage errors start at once
 #: (``tests/test_hardening.py`` ties the noise integrations to ``odor_marl.plume.config`` and the policies
-#: to ``baselines.CONTROLLERS``): the corner-noise integrations and their default, evaluate's default policies.
+#: to ``baselines.CONTROLLERS``, the runs per process to ``experiments.units``): the corner-noise integrations and
+#: their default, evaluate's default policies, reproduce's default runs per process.
 NOISE_INTEGRATIONS, NOISE_DEFAULT = ("dt", "sqrt_dt"), "dt"
 DEFAULT_POLICIES = ("teacher", "upwind", "straight", "surge_cast", "chemotaxis", "levy_walk", "random_walk")
+RUNS_PER_PROCESS = 10
 
 
 def _seed(text: str) -> int:
@@ -144,6 +146,9 @@ def _study_parsers(sub) -> None:
     q.add_argument("--backend", choices=("sequential", "ray"), default="sequential",
                    help="run the seeds in turn or on Ray, same results (default: %(default)s)")  # fmt: skip
     q.add_argument("--address", default=None, help="a Ray cluster's address (default: ray.init() on this machine)")
+    q.add_argument("--runs-per-process", type=int, default=RUNS_PER_PROCESS,
+                   help="training runs stacked in one process, two per seed; 1: each alone, the lone learner's "
+                        "numbers (default: %(default)s)")  # fmt: skip
     _config_options(q, None, "setting of the reproduction (env fields apply to both envs; ddpg.*, train.*, "
                     "model.*, supervised.*, reproduce.*)")  # fmt: skip
     q.set_defaults(func="reproduce_command")
@@ -163,6 +168,9 @@ def _study_parsers(sub) -> None:
     m.set_defaults(func="sensitivity_command")
     a = studies.add_parser("ablations", help="variants of the reinforced stage, each a --set away, over the same seeds")
     a.add_argument("--out", default="results/ablations", help=_OUT)
+    a.add_argument("--backend", choices=("sequential", "ray"), default=None,
+                   help="run the variants in turn or on Ray, same results (default: sequential)")  # fmt: skip
+    a.add_argument("--address", default=None, help="a Ray cluster's address (default: ray.init() on this machine)")
     _config_options(a, None, "AblationConfig")
     a.set_defaults(func="ablations_command")
     g = studies.add_parser("ceiling", help="the best memoryless controllers of the teacher's and the MCOTSK's form")

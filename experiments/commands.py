@@ -209,7 +209,7 @@ def train_command(args: argparse.Namespace) -> int:
     except KeyboardInterrupt:
         print(f"\ninterrupted: {args.out}/checkpoint.pt holds the last finished episode; add --resume to go on")
         return 130
-    rewards = trainer.history["episode_reward"]
+    rewards = trainer.histories[0]["episode_reward"]
     print(f"{trainer.episode} episodes ({time.perf_counter() - t0:.0f} s this run); mean reward of the last 20: "
           f"{np.mean(rewards[-20:]):.2f} -> {args.out}")  # fmt: skip
     return 0
@@ -234,7 +234,8 @@ def reproduce_command(args: argparse.Namespace) -> int:
     overrides |= {(f"env.{k}" if k in search_fields else k): v for k, v in settings.parse_set(args.set).items()}
     tree = settings.apply(tree, overrides)
     t0 = time.perf_counter()
-    report = reproduce(args.out, args.seeds, tree, backend=args.backend, address=args.address)
+    report = reproduce(args.out, args.seeds, tree, backend=args.backend, address=args.address,
+                       runs_per_process=args.runs_per_process)  # fmt: skip
     print(report.read_text())
     print(f"done in {time.perf_counter() - t0:.0f} s -> {report}")
     return 0
@@ -282,7 +283,8 @@ def sensitivity_command(args: argparse.Namespace) -> int:
 def ablations_command(args: argparse.Namespace) -> int:
     from experiments.ablations import AblationConfig, ablations
 
-    cfg = settings.apply({"ablations": AblationConfig()}, settings.parse_set(args.set))["ablations"]
+    shorthands = {k: v for k, v in {"backend": args.backend, "address": args.address}.items() if v is not None}
+    cfg = settings.apply({"ablations": AblationConfig()}, shorthands | settings.parse_set(args.set))["ablations"]
     t0 = time.perf_counter()
     ablations(args.out, cfg)
     print((Path(args.out) / "ablations.md").read_text())

@@ -112,8 +112,10 @@ def observations(table: dict, pooled: dict, success: dict, first_rl: str) -> lis
     return out
 
 
-def summarise(per_seed: dict[int, dict], tree: Tree, arms: dict[str, str]) -> tuple[dict, str]:
-    """Summary data and the Markdown report; ``arms`` maps report labels to evaluated model names."""
+def summarise(per_seed: dict[int, dict], tree: Tree, arms: dict[str, str], stacked: bool | None = None
+              ) -> tuple[dict, str]:  # fmt: skip
+    """Summary data and the Markdown report; ``arms`` maps report labels to evaluated model names; ``stacked``:
+    whether the RL runs were trained stacked (``RunsTrainer``) or each alone, for the report's first line."""
     seeds = sorted(per_seed)
     t = tree["train"]
     metrics = {s: per_seed[s]["metrics"] for s in seeds}
@@ -138,7 +140,7 @@ def summarise(per_seed: dict[int, dict], tree: Tree, arms: dict[str, str]) -> tu
     summary = {"table": table, "versus_nulls": versus, "odour_use": odour, "observations": found, "curve": curve,
                "paired_vs_rl_only": paired_over_seeds(success["supervised + RL"], success["RL only"]),
                "blind_ceiling": blind_ceiling(per_seed)}  # fmt: skip
-    return summary, markdown(summary, tree, seeds)
+    return summary, markdown(summary, tree, seeds, stacked)
 
 
 def blind_ceiling(per_seed: dict[int, dict]) -> dict:
@@ -169,10 +171,11 @@ def learning_curve(metrics: dict[int, dict], episodes: list[int]) -> dict:
             "ci_half": [c["ci_half"] for c in cells], "references": refs}  # fmt: skip
 
 
-def markdown(summary: dict, tree: Tree, seeds: list[int]) -> str:
+def markdown(summary: dict, tree: Tree, seeds: list[int], stacked: bool | None = None) -> str:
     r, t = tree["reproduce"], tree["train"]
+    how = {None: "", True: " (the RL runs stacked in one process)", False: " (each RL run alone)"}[stacked]
     lines = [f"# Reproduction of Chen et al. (2022) in the `{r.world}` world: {len(seeds)} seed(s) {seeds}, "
-             f"{r.test_trials} {r.trials} trials per seed on `{r.test_env_name}`, {t.episodes} RL episodes\n"
+             f"{r.test_trials} {r.trials} trials per seed on `{r.test_env_name}`, {t.episodes} RL episodes{how}\n"
              ]  # fmt: skip
     if tree["env"]:
         lines.append(f"Ablation: {dict(tree['env'])} in both envs.\n")

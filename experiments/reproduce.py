@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import json
 import shutil
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
 
@@ -27,8 +27,8 @@ from experiments.figures import plot_comparison, plot_diagnostics, plot_learning
 from experiments.judging import blind_policies, cached_blind_search
 from experiments.report import summarise
 from experiments.settings import Tree, to_dict
-from experiments.training import load_history, run_training, save_supervised_run
-from experiments.units import BACKENDS, run_units
+from experiments.training import Run, checkpoint_episode, load_history, run_trainings, save_supervised_run
+from experiments.units import BACKENDS, RUNS_PER_PROCESS, Shared, run_units
 from mcofis.algorithms.ddpg import DDPGConfig
 from mcofis.controller import ActorController
 from mcofis.model import MCOTSK, MCOTSKConfig
@@ -121,25 +121,38 @@ class Stage:
         write_json(self.folder / "stage.json", self.settings)
 
 
-def run_seed(out: Path, seed: int, tree: Tree, log: Callable[[str], None] = print) -> dict:
-    """All stages for one seed; returns the metrics of every evaluated model, and their per-trial
-    successes (``outcomes``)."""
-    tree = {**tree, "supervised": replace(tree["supervised"], seed=seed), "train": replace(tree["train"], seed=seed)}
+ARMS = ("supervised_rl", "rl_only")  # supervised + RL (from the clone) and RL only (from the grid)
+
+
+def run_seeds(out: Path, seeds: Sequence[int], tree: Tree, log: Callable[[str], None] = print,
+              stacked: bool = False) -> dict[int, dict]:  # fmt: skip
+    """All stages for ``seeds``, in this process, into ``out/seed_<s>/``: per seed its teacher data and clone;
+    then the reinforced runs, two per seed, trained together in one ``RunsTrainer`` when ``stacked`` (else one
+    after another, each its lone ``Trainer`` bit for bit); then per seed the Monte Carlo test. Returns per
+    seed the metrics of every evaluated model and their per-trial successes (``outcomes``)."""
     train_env, test_env = envs(tree)
-    # A stage is redone when any of these change, code defaults included (the resolved envs, the teacher).
-    base = json.loads(json.dumps({"seed": seed, **to_dict(tree), "train_env": train_env.to_dict(),
-                                  "test_env": test_env.to_dict(), "teacher": FuzzyLevyTaxis().to_dict()}))  # fmt: skip
-    inputs, targets = _teacher_data(out / "teacher_data", base, tree, train_env, seed)
-    log(f"seed {seed}: teacher data, {len(inputs)} pairs")
-    _supervised(out / "supervised", base, tree, train_env, inputs, targets)
-    log(f"seed {seed}: supervised MCOTSK")
-    for arm, actor in {"supervised_rl": out / "supervised" / "actor.pt", "rl_only": None}.items():
-        _reinforced(out / arm, {**base, "stage": arm}, tree, train_env, actor)
-        log(f"seed {seed}: {arm} trained")
-    _evaluation(out, base, tree, train_env, test_env, seed)
-    log(f"seed {seed}: {len(snapshot_episodes(tree['train'])) + 4} models evaluated")
-    outcomes = json.loads((out / "evaluation" / "outcomes.json").read_text())
-    return {"metrics": json.loads((out / "evaluation" / "metrics.json").read_text())["metrics"], "outcomes": outcomes}
+    seeded = {}
+    for seed in seeds:
+        folder = out / f"seed_{seed}"
+        t = {**tree, "supervised": replace(tree["supervised"], seed=seed), "train": replace(tree["train"], seed=seed)}
+        # A stage is redone when any of these change, code defaults included (the resolved envs, the teacher).
+        base = json.loads(json.dumps({"seed": seed, **to_dict(t), "train_env": train_env.to_dict(),
+                                      "test_env": test_env.to_dict(),
+                                      "teacher": FuzzyLevyTaxis().to_dict()}))  # fmt: skip
+        inputs, targets = _teacher_data(folder / "teacher_data", base, t, train_env, seed)
+        log(f"seed {seed}: teacher data, {len(inputs)} pairs")
+        _supervised(folder / "supervised", base, t, train_env, inputs, targets)
+        log(f"seed {seed}: supervised MCOTSK")
+        seeded[seed] = (folder, t, {**base, **({"stacked": True} if stacked else {})})  # what learning stages key on
+    _reinforced(seeded, train_env, tree["ddpg"], stacked, log)
+    results = {}
+    for seed, (folder, t, learned) in seeded.items():
+        _evaluation(folder, learned, t, train_env, test_env, seed)
+        log(f"seed {seed}: {len(snapshot_episodes(t['train'])) + 4} models evaluated")
+        outcomes = json.loads((folder / "evaluation" / "outcomes.json").read_text())
+        metrics = json.loads((folder / "evaluation" / "metrics.json").read_text())["metrics"]
+        results[seed] = {"metrics": metrics, "outcomes": outcomes}
+    return results
 
 
 def _teacher_data(folder: Path, base: dict, tree: Tree, env: SearchConfig, seed: int):
@@ -162,19 +175,41 @@ def _supervised(folder: Path, base: dict, tree: Tree, env: SearchConfig, inputs,
         stage.finish()
 
 
-def _reinforced(folder: Path, settings: dict, tree: Tree, env: SearchConfig, actor: Path | None) -> None:
-    stage = Stage(folder, settings, ["rewards.csv"])
-    if stage.done:
-        return
-    # Resume only a run started with these settings; a stale one (other settings) starts afresh.
-    started = folder / "started.json"
-    resume = started.exists() and json.loads(started.read_text()) == settings
-    if not resume and folder.exists():
-        shutil.rmtree(folder)
-    write_json(started, settings)
-    run_training(folder, env, actor, tree["ddpg"], tree["train"], resume=resume and (folder / "checkpoint.pt").exists(),
-                 resolved=settings)  # fmt: skip
-    stage.finish()
+def _reinforced(seeded: dict, env: SearchConfig, ddpg: DDPGConfig, stacked: bool, log: Callable[[str], None]
+                ) -> None:  # fmt: skip
+    """Both arms of every seed: the unfinished ones one by one, or, ``stacked``, every arm of each seed with an
+    unfinished arm in one stack (a stacked run is the same whatever its companions, so redoing one is exact)."""
+    runs = {seed: [(Stage(folder / arm, {**learned, "stage": arm}, ["rewards.csv"]),
+                    Run(folder / arm, folder / "supervised" / "actor.pt" if arm == "supervised_rl" else None,
+                        t["train"], {**learned, "stage": arm})) for arm in ARMS]
+            for seed, (folder, t, learned) in seeded.items()}  # fmt: skip
+    if stacked:
+        todo = [pair for pairs in runs.values() if not all(stage.done for stage, _ in pairs) for pair in pairs]
+        groups = [todo] if todo else []
+    else:
+        groups = [[pair] for pairs in runs.values() for pair in pairs if not pair[0].done]
+    for group in groups:
+        _train(group, env, ddpg, stacked)
+        log(f"trained: {', '.join(f'{run.out.parent.name}/{run.out.name}' for _, run in group)}")
+
+
+def _train(group: list[tuple[Stage, Run]], env: SearchConfig, ddpg: DDPGConfig, vectorised: bool) -> None:
+    """Train runs together; they resume when every one was started with these settings and their checkpoints
+    stand at one episode, and start afresh otherwise."""
+    def started(run: Run) -> bool:
+        marker = run.out / "started.json"
+        same = marker.exists() and json.loads(marker.read_text()) == run.resolved
+        return same and (run.out / "checkpoint.pt").exists()
+
+    runs = [run for _, run in group]
+    resume = all(started(run) for run in runs) and len({checkpoint_episode(run.out) for run in runs}) == 1
+    for run in runs:
+        if not resume and run.out.exists():
+            shutil.rmtree(run.out)
+        write_json(run.out / "started.json", run.resolved)
+    run_trainings(runs, env, ddpg, resume=resume, vectorised=vectorised)
+    for stage, _ in group:
+        stage.finish()
 
 
 def _evaluation(out: Path, base: dict, tree: Tree, train_env: SearchConfig, test_env: SearchConfig, seed: int) -> None:
@@ -208,39 +243,42 @@ def _evaluation(out: Path, base: dict, tree: Tree, train_env: SearchConfig, test
     stage.finish()
 
 
-@dataclass(frozen=True, eq=False)
-class _Shared:
-    """A unit argument that every seed shares, hashed by identity (the tree holds dicts)."""
-
-    tree: Tree
-
-
-def _seed_unit(out: str, seed: int, shared: _Shared) -> dict:
-    """``run_seed`` as a unit of ``experiments.units`` (on a Ray worker its log would go nowhere)."""
-    return run_seed(Path(out) / f"seed_{seed}", seed, shared.tree, log=lambda *_: None)
+def _seeds_unit(out: str, seeds: tuple[int, ...], tree: Shared, stacked: bool) -> dict:
+    """``run_seeds`` as a unit of ``experiments.units`` (on a Ray worker its log would go nowhere)."""
+    return run_seeds(Path(out), seeds, tree.value, lambda *_: None, stacked)
 
 
 def reproduce(out: str | Path, seeds: int = 1, tree: Tree | None = None, log: Callable[[str], None] = print,
-              backend: str = "sequential", address: str | None = None) -> Path:  # fmt: skip
-    """The protocol for seeds 0, ..., seeds - 1 into ``out``; returns the path of ``report.md``. The seeds run
-    in turn, or as units on Ray (``backend="ray"``: this machine, or the cluster at ``address``), with the same
-    results and the same cache either way."""
+              backend: str = "sequential", address: str | None = None,
+              runs_per_process: int = RUNS_PER_PROCESS) -> Path:  # fmt: skip
+    """The protocol for seeds 0, ..., seeds - 1 into ``out``; returns the path of ``report.md``.
+
+    Seeds go in groups of ``runs_per_process // 2`` (two training runs each), a group's runs stacked in one
+    ``RunsTrainer``; ``runs_per_process=1`` trains every run alone, as a lone ``Trainer`` (the two give
+    different numbers: stacked networks round differently, and a stacked run is the same in any group). The
+    groups run in turn, or as units on Ray (``backend="ray"``: this machine, or the cluster at ``address``),
+    with the same results and the same cache either way."""
     tree = tree or default_tree()
     check_choice("backend", backend, BACKENDS)
     check_int("seeds", seeds, 1, 10**4)
+    check_int("runs_per_process", runs_per_process, 1, 10**4)
     check_test_trials(seeds, tree["reproduce"].test_trials)
     out = Path(out)
     train_env, test_env = envs(tree)
     write_json(out / "config.json", {**to_dict(tree), "seeds": list(range(seeds)), "train_env": train_env.to_dict(),
                                      "test_env": test_env.to_dict(), "numerics": numerics.record(),
-                                     "backend": backend, "address": address})  # fmt: skip
+                                     "backend": backend, "address": address,
+                                     "runs_per_process": runs_per_process})  # fmt: skip
+    stacked, size = runs_per_process > 1, max(1, runs_per_process // len(ARMS))
+    groups = [tuple(range(first, min(first + size, seeds))) for first in range(0, seeds, size)]
     if backend == "sequential":
-        per_seed = {s: run_seed(out / f"seed_{s}", s, tree, log) for s in range(seeds)}
+        per_seed = {s: r for g in groups for s, r in run_seeds(out, g, tree, log, stacked).items()}
     else:
-        units = [(str(out), s, _Shared(tree)) for s in range(seeds)]
-        done = run_units(_seed_unit, units, backend, address, label=lambda u: f"seed {u[1]}", log=log)
-        per_seed = {u[1]: result for u, result in done.items()}
-    summary, report = summarise(per_seed, tree, arm_labels(tree))
+        units = [(str(out), g, Shared(tree), stacked) for g in groups]
+        done = run_units(_seeds_unit, units, backend, address, label=lambda u: f"seeds {list(u[1])}", log=log)
+        per_seed = {s: r for result in done.values() for s, r in result.items()}
+    per_seed = dict(sorted(per_seed.items()))
+    summary, report = summarise(per_seed, tree, arm_labels(tree), stacked)
     write_json(out / "summary.json", summary)
     plot_learning_curve(summary["curve"], out / "fig_learning_curve.png", tree["reproduce"].world)
     for arm, label in (("supervised_rl", "supervised + RL"), ("rl_only", "RL only")):  # the learning diagnostics

@@ -4,13 +4,15 @@
 ``run_training`` (``odor-marl train``): a reinforced run with its resolved config, a checkpoint after
 every batch of episodes (so Ctrl-C loses at most the batch in progress and ``--resume`` continues
 exactly), actor snapshots (written before the checkpoint that counts them), the reward curve and
-learning diagnostics as CSV and a Figure-4-like PNG, optional TensorBoard scalars."""
+learning diagnostics as CSV and a Figure-4-like PNG, optional TensorBoard scalars. ``run_trainings``:
+several such runs, differing in seed and initial actor, trained in one process (``RunsTrainer``)."""
 
 from __future__ import annotations
 
 import csv
 import json
 import shutil
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -20,7 +22,7 @@ from tqdm.auto import tqdm
 from experiments.figures import plot_losses, plot_rewards
 from mcofis.algorithms.ddpg import DDPGConfig
 from mcofis.model import MCOTSK, MCOTSKConfig, save_actor
-from mcofis.trainer import TrainConfig, Trainer
+from mcofis.trainer import RunsTrainer, TrainConfig
 from odor_marl import numerics
 from odor_marl.config import SearchConfig
 from odor_marl.io import atomic_path, load_tensors, save_tensors, write_json
@@ -64,52 +66,87 @@ def snapshot_name(episode: int, robot: int, n_actors: int) -> str:
 CHECKPOINT_FILE, CHECKPOINT_VERSION = "odor-marl training checkpoint", 1
 
 
+@dataclass(frozen=True)
+class Run:
+    """One reinforced run of ``run_trainings``: its folder, initial actor (a file, or None for the grid
+    initialisation), loop settings (its seed) and the config tree written to its ``config.json``."""
+
+    out: Path
+    actor: str | Path | None
+    train: TrainConfig
+    resolved: dict | None = None
+
+
 def run_training(out: str | Path, search: SearchConfig, actor_path: str | Path | None, ddpg: DDPGConfig,
                  train: TrainConfig, resume: bool = False, tensorboard: bool = False,
-                 resolved: dict | None = None, overwrite: bool = False) -> Trainer:  # fmt: skip
+                 resolved: dict | None = None, overwrite: bool = False) -> RunsTrainer:  # fmt: skip
     """Train into ``out``; ``resolved`` is the config tree written to ``config.json`` and checked on resume
     (where only ``train.episodes`` may grow: the run is extended). A folder that already holds a run is
-    refused unless ``resume`` or ``overwrite`` (which deletes the old run's files first)."""
-    out = Path(out)
-    resolved = resolved or {"search": search.to_dict(), "actor": str(actor_path)}
-    resolved = json.loads(json.dumps({**resolved, "numerics": numerics.record()}))
-    checkpoint = out / "checkpoint.pt"
-    torch.manual_seed(train.seed)  # the initial actor of an RL-only run
-    trainer = Trainer(initial_actor(actor_path), search, ddpg, train)
+    refused unless ``resume`` or ``overwrite`` (which deletes the old run's files first). One run of
+    ``run_trainings``: its ``Trainer`` bit for bit."""
+    return run_trainings([Run(Path(out), actor_path, train, resolved)], search, ddpg, resume, tensorboard, overwrite)
+
+
+def run_trainings(runs: list[Run], search: SearchConfig, ddpg: DDPGConfig, resume: bool = False,
+                  tensorboard: bool = False, overwrite: bool = False,
+                  vectorised: bool | None = None) -> RunsTrainer:  # fmt: skip
+    """Train runs that differ in their seed and initial actor in one process (``RunsTrainer``; ``vectorised``
+    as there), each into its folder as ``run_training`` does; they resume together."""
+    resolveds = []
+    for run in runs:
+        resolved = run.resolved or {"search": search.to_dict(), "actor": str(run.actor)}
+        resolveds.append(json.loads(json.dumps({**resolved, "numerics": numerics.record()})))
+    actors = []
+    for run in runs:
+        torch.manual_seed(run.train.seed)  # the initial actor of an RL-only run
+        actors.append(initial_actor(run.actor))
+    trainer = RunsTrainer(actors, search, ddpg, [run.train for run in runs], vectorised)
     if resume:
-        _resume(trainer, out, resolved)
+        states = [_checkpoint(run.out, resolved, run.train) for run, resolved in zip(runs, resolveds, strict=True)]
+        trainer.load_run_state_dicts(states)
     else:
-        if checkpoint.exists() or (out / "snapshots").exists():
-            if not overwrite:
-                raise ValueError(f"{out} already holds a training run: add --resume to go on, or --overwrite")
-            for old in (checkpoint, out / "rewards.csv", out / "learning.csv", out / "fig4_rewards.png"):
-                old.unlink(missing_ok=True)
-            shutil.rmtree(out / "snapshots", ignore_errors=True)
-    write_json(out / "config.json", resolved)
-    writer = _tensorboard(out) if tensorboard else None
-    bar = tqdm(total=train.episodes, initial=trainer.episode, desc="episodes", disable=None)
-    _save_snapshots(trainer, out, 0)
-    while trainer.episode < train.episodes:
+        for run in runs:
+            _clear(run.out, overwrite)
+    for run, resolved in zip(runs, resolveds, strict=True):
+        write_json(run.out / "config.json", resolved)
+    writers = [_tensorboard(run.out) if tensorboard else None for run in runs]
+    episodes = runs[0].train.episodes
+    bar = tqdm(total=episodes * len(runs), initial=trainer.episode * len(runs), desc="episodes", disable=None)
+    for k, run in enumerate(runs):
+        _save_snapshots(trainer, k, run.out, 0)
+    while trainer.episode < episodes:
         rewards = trainer.run_episodes()
-        if trainer.episode in trainer.snapshots:  # snapshots first: a checkpoint never counts a lost one
-            _save_snapshots(trainer, out, trainer.episode)
-        save_tensors(checkpoint, CHECKPOINT_FILE, CHECKPOINT_VERSION, {"trainer": trainer.state_dict(),
-                                                                       "config": resolved})  # fmt: skip
-        write_rewards(out, trainer.history, figure=trainer.episode in trainer.snapshots)
-        if writer is not None:
-            writer.add_scalar("episode_reward", float(rewards.mean()), trainer.episode)
-        bar.update(len(rewards))
+        for k, (run, resolved, writer) in enumerate(zip(runs, resolveds, writers, strict=True)):
+            if trainer.episode in trainer.snapshots[k]:  # snapshots first: a checkpoint never counts a lost one
+                _save_snapshots(trainer, k, run.out, trainer.episode)
+            save_tensors(run.out / "checkpoint.pt", CHECKPOINT_FILE, CHECKPOINT_VERSION,
+                         {"trainer": trainer.run_state_dict(k), "config": resolved})  # fmt: skip
+            write_rewards(run.out, trainer.histories[k], figure=trainer.episode in trainer.snapshots[k])
+            if writer is not None:
+                writer.add_scalar("episode_reward", float(rewards[k].mean()), trainer.episode)
+        bar.update(rewards.size)
         bar.set_postfix(reward=f"{rewards.mean():.1f}")
     bar.close()
-    write_rewards(out, trainer.history)
-    final = trainer.snapshots[trainer.episode]
-    for i, state in enumerate(final):  # the trained actor(s) under a name that needs no episode number
-        save_actor(out / ("actor.pt" if len(final) == 1 else f"actor_robot{i}.pt"), trainer.actors[0].config, state)
+    for k, run in enumerate(runs):
+        write_rewards(run.out, trainer.histories[k])
+        final = trainer.snapshots[k][trainer.episode]
+        for i, state in enumerate(final):  # the trained actor(s) under a name that needs no episode number
+            save_actor(run.out / ("actor.pt" if len(final) == 1 else f"actor_robot{i}.pt"), actors[0].config, state)
     return trainer
 
 
-def _resume(trainer: Trainer, out: Path, resolved: dict) -> None:
-    """Load the checkpoint of the run in ``out`` into ``trainer`` if it was made with the same settings."""
+def _clear(out: Path, overwrite: bool) -> None:
+    """Refuse a folder holding a run unless ``overwrite``, which deletes that run's files."""
+    if (out / "checkpoint.pt").exists() or (out / "snapshots").exists():
+        if not overwrite:
+            raise ValueError(f"{out} already holds a training run: add --resume to go on, or --overwrite")
+        for old in (out / "checkpoint.pt", out / "rewards.csv", out / "learning.csv", out / "fig4_rewards.png"):
+            old.unlink(missing_ok=True)
+        shutil.rmtree(out / "snapshots", ignore_errors=True)
+
+
+def _checkpoint(out: Path, resolved: dict, train: TrainConfig) -> dict:
+    """The trainer state in the checkpoint of the run in ``out`` if it was made with the same settings."""
     checkpoint = out / "checkpoint.pt"
     if not checkpoint.exists():
         raise ValueError(f"--resume: no checkpoint in {out}")
@@ -127,10 +164,10 @@ def _resume(trainer: Trainer, out: Path, resolved: dict) -> None:
     if bad:
         raise ValueError(f"--resume: {checkpoint} holds non-finite numbers ({', '.join(bad[:3])}); start afresh "
                          "with --overwrite")  # fmt: skip
-    if state["episode"] > trainer.config.episodes:
+    if state["episode"] > train.episodes:
         raise ValueError(f"--resume: {out} has already run {state['episode']} episodes, more than "
-                         f"episodes = {trainer.config.episodes}")  # fmt: skip
-    trainer.load_state_dict(state)
+                         f"episodes = {train.episodes}")  # fmt: skip
+    return state
 
 
 def non_finite(tree, prefix: str = "") -> list[str]:
@@ -144,6 +181,14 @@ def non_finite(tree, prefix: str = "") -> list[str]:
     if isinstance(tree, np.ndarray) and tree.dtype.kind == "f" or isinstance(tree, float):
         return [] if np.isfinite(tree).all() else [prefix.rstrip(".")]
     return []
+
+
+def checkpoint_episode(out: str | Path) -> int | None:
+    """The episodes run by the checkpoint in ``out``, or None without a readable one."""
+    try:
+        return load_tensors(Path(out) / "checkpoint.pt", CHECKPOINT_FILE, CHECKPOINT_VERSION)["trainer"]["episode"]
+    except (OSError, ValueError, KeyError):
+        return None
 
 
 def load_history(out: str | Path) -> dict | None:
@@ -170,11 +215,11 @@ def differences(saved: dict, now: dict, ignore: set[str] = frozenset(), prefix: 
     return out
 
 
-def _save_snapshots(trainer: Trainer, out: Path, episode: int) -> None:
-    """The actors of ``episode`` (files drawn without random numbers, so resumed runs stay exact)."""
-    states = trainer.snapshots[episode]
+def _save_snapshots(trainer: RunsTrainer, run: int, out: Path, episode: int) -> None:
+    """Run ``run``'s actors of ``episode`` (files drawn without random numbers, so resumed runs stay exact)."""
+    states = trainer.snapshots[run][episode]
     for i, state in enumerate(states):
-        save_actor(out / "snapshots" / snapshot_name(episode, i, len(states)), trainer.actors[0].config, state)
+        save_actor(out / "snapshots" / snapshot_name(episode, i, len(states)), trainer.actors(run)[0].config, state)
 
 
 def _tensorboard(out: Path):

@@ -10,11 +10,23 @@ environment before they start, so a cluster of other CPUs gives the sequential r
 from __future__ import annotations
 
 from collections.abc import Callable, Hashable, Sequence
+from dataclasses import dataclass
 from typing import Any
 
 from tqdm.auto import tqdm
 
 BACKENDS = ("sequential", "ray")
+#: Training runs stacked in one process by default (``mcofis.trainer.RunsTrainer``): five seeds' two arms of a
+#: reproduction. 1 trains every run alone (a lone ``Trainer``).
+RUNS_PER_PROCESS = 10
+
+
+@dataclass(frozen=True, eq=False)
+class Shared:
+    """A unit argument that every unit of a study shares (its settings), hashed by identity: settings may hold
+    lists or dicts, and a unit is a dictionary key."""
+
+    value: Any
 
 
 def run_units(fn: Callable[..., Any], units: Sequence[tuple], backend: str = "sequential",

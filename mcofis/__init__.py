@@ -6,9 +6,9 @@ from mcofis.algorithms import DDPG, DDPGConfig
 from mcofis.controller import ActorController
 from mcofis.model import MCOTSK, MCOTSKConfig
 from mcofis.supervised import SupervisedConfig, train_supervised
-from mcofis.trainer import TrainConfig, Trainer, train
+from mcofis.trainer import RunsTrainer, TrainConfig, Trainer, train
 
 numerics.warn_if_unpinned()  # torch imported before odor_marl keeps its CPU-specific kernels
 
-__all__ = ["DDPG", "MCOTSK", "ActorController", "DDPGConfig", "MCOTSKConfig", "SupervisedConfig", "TrainConfig",
-           "Trainer", "train", "train_supervised"]  # fmt: skip
+__all__ = ["DDPG", "MCOTSK", "ActorController", "DDPGConfig", "MCOTSKConfig", "RunsTrainer", "SupervisedConfig",
+           "TrainConfig", "Trainer", "train", "train_supervised"]  # fmt: skip

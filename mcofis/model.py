@@ -104,19 +104,22 @@ class MCOTSK(nn.Module):
         """Eq. 1 in the log domain: (..., N, M) log mu_{n,m} of standardised inputs z (..., M)."""
         return -((z[..., None, :] - self.centres) ** 2) / (2 * self.widths**2)
 
-    def firing(self, z: torch.Tensor) -> torch.Tensor:
-        """Eqs. 2-3: normalised firing levels theta3 (..., N), plus DropRule in training."""
+    def firing(self, z: torch.Tensor, drop_u: torch.Tensor | None = None) -> torch.Tensor:
+        """Eqs. 2-3: normalised firing levels theta3 (..., N), plus DropRule in training: rule n of a sample
+        is dropped where ``drop_u`` (..., N), uniform on [0, 1), is below ``drop_rule`` (drawn from torch's
+        global generator when not given)."""
         logm = self.log_memberships(z)
         log_fire = logm.sum(-1) if self.config.firing == "product" else logm.mean(-1)
         if self.training and self.config.drop_rule > 0:
-            keep = torch.rand_like(log_fire) >= self.config.drop_rule
-            keep[~keep.any(-1)] = True  # never drop every rule of a sample
+            keep = (torch.rand_like(log_fire) if drop_u is None else drop_u) >= self.config.drop_rule
+            keep = keep | ~keep.any(-1, keepdim=True)  # never drop every rule of a sample
             log_fire = log_fire.masked_fill(~keep, float("-inf"))
         return torch.softmax(log_fire, dim=-1)
 
-    def forward(self, x: torch.Tensor) -> torch.Tensor:
+    def forward(self, x: torch.Tensor, drop_u: torch.Tensor | None = None) -> torch.Tensor:
+        """Raw inputs (..., M) -> actions (..., P) in [-1, 1]; ``drop_u``: see ``firing``."""
         z = self.standardise(x)
-        theta3 = self.firing(z)
+        theta3 = self.firing(z, drop_u)
         if self.norm is not None:
             theta3 = self.norm(theta3)
         if self.config.relu:

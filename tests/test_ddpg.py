@@ -13,7 +13,7 @@ import torch
 from mcofis.algorithms.ddpg import DDPG, Critic, DDPGConfig, soft_update, td_target
 from mcofis.algorithms.replay import ReplayBuffer
 from mcofis.model import MCOTSK, MCOTSKConfig
-from mcofis.trainer import TrainConfig, Trainer, train
+from mcofis.trainer import RunsTrainer, TrainConfig, Trainer, train
 from odor_marl import make_config
 
 PAPER_OBS = ("concentration", "concentration_change")
@@ -146,16 +146,16 @@ def test_train_command_interrupted_and_resumed_equals_one_run(tmp_path, monkeypa
 
     args = ["train", "--episodes", "6", "--config", "paper"]
     assert main([*args, "--out", str(tmp_path / "whole")]) == 0
-    original = Trainer.run_episodes
+    original = RunsTrainer.run_episodes
 
     def interrupted(self):
         if self.episode == 3:
             raise KeyboardInterrupt
         return original(self)
 
-    monkeypatch.setattr(Trainer, "run_episodes", interrupted)
+    monkeypatch.setattr(RunsTrainer, "run_episodes", interrupted)
     assert main([*args, "--out", str(tmp_path / "cut")]) == 130
-    monkeypatch.setattr(Trainer, "run_episodes", original)
+    monkeypatch.setattr(RunsTrainer, "run_episodes", original)
     assert main([*args, "--out", str(tmp_path / "cut"), "--resume"]) == 0
     whole = (tmp_path / "whole" / "rewards.csv").read_text()
     assert whole == (tmp_path / "cut" / "rewards.csv").read_text() and len(whole.splitlines()) == 7

@@ -1,10 +1,12 @@
 """The studies on a real Ray cluster: ``ray start --head`` and a second node on this machine (one CPU each), then
-the reproduction (its seeds as units) and the multi-robot study at toy sizes with ``--address``: the same results
-as in turn. The fixture's ``ray stop --force`` ends every Ray process of this machine, as ``ray stop`` does."""
+the reproduction (its groups of seeds as units), the ablations (variants as units) and the multi-robot study at
+toy sizes with ``--address``: the same results as in turn. The fixture's ``ray stop --force`` ends every Ray
+process of this machine, as ``ray stop`` does."""
 
 from __future__ import annotations
 
 import json
+import os
 import shutil
 import socket
 import subprocess
@@ -18,8 +20,8 @@ ray = pytest.importorskip("ray")
 from experiments.reproduce import default_tree, reproduce  # noqa: E402
 from experiments.settings import apply  # noqa: E402
 
-TOY = apply(default_tree(), {"teacher_trials": 4, "episodes": 4, "snapshot_every": 2, "test_trials": 8,
-                             "ceiling_trials": 4})  # fmt: skip
+SIZES = {"teacher_trials": 4, "episodes": 4, "snapshot_every": 2, "test_trials": 8, "ceiling_trials": 4}
+TOY = apply(default_tree(), SIZES)
 
 
 def _free_port() -> int:
@@ -34,6 +36,12 @@ def cluster(tmp_path_factory):
     if cli is None:
         pytest.skip("the ray command is not installed")
     ray.shutdown()  # a driver connected to an earlier local Ray would otherwise stay on it
+    # Ray 2.61 starts clusters with token authentication: one token for every node and the driver.
+    home = tmp_path_factory.mktemp("ray_home")
+    subprocess.run([cli, "get-auth-token", "--generate"], check=True, capture_output=True,
+                   env={**os.environ, "HOME": str(home)})  # fmt: skip
+    patch = pytest.MonkeyPatch()
+    patch.setenv("RAY_AUTH_TOKEN_PATH", str(home / ".ray" / "auth_token"))
     port = _free_port()
     common = ["--num-cpus=1", "--disable-usage-stats"]
     head = [cli, "start", "--head", f"--port={port}", "--include-dashboard=false",
@@ -45,6 +53,7 @@ def cluster(tmp_path_factory):
     finally:
         ray.shutdown()
         subprocess.run([cli, "stop", "--force"], capture_output=True)
+        patch.undo()
 
 
 def _alive_nodes() -> int:
@@ -52,9 +61,10 @@ def _alive_nodes() -> int:
 
 
 def test_the_reproduction_on_a_cluster_equals_the_sequential_run(cluster, tmp_path):
+    """In turn: both seeds' four runs in one stack; on the cluster: each seed's two runs on a node of its own."""
     quiet = lambda *_: None  # noqa: E731
     reproduce(tmp_path / "seq", 2, TOY, log=quiet)
-    reproduce(tmp_path / "ray", 2, TOY, log=quiet, backend="ray", address=cluster)
+    reproduce(tmp_path / "ray", 2, TOY, log=quiet, backend="ray", address=cluster, runs_per_process=2)
     assert _alive_nodes() == 2 and ray.cluster_resources()["CPU"] == 2  # it ran on the two-node cluster
     ray.shutdown()
     for name in ("summary.json", "seed_0/evaluation/outcomes.json", "seed_1/evaluation/outcomes.json"):
@@ -62,6 +72,18 @@ def test_the_reproduction_on_a_cluster_equals_the_sequential_run(cluster, tmp_pa
     for arm in ("supervised_rl", "rl_only"):  # the trained actors, byte for byte
         assert (tmp_path / "ray" / "seed_1" / arm / "actor.pt").read_bytes() == (
             tmp_path / "seq" / "seed_1" / arm / "actor.pt").read_bytes()
+
+
+def test_the_ablations_on_a_cluster_equal_the_sequential_run(cluster, tmp_path):
+    from experiments.ablations import AblationConfig, ablations
+
+    cfg = AblationConfig(world="paper", seeds=1, variants=("paper", "rho 0.99 (authors)"), base=tuple(SIZES.items()))
+    seq = ablations(tmp_path / "seq", cfg, log=lambda *_: None)
+    on_ray = ablations(tmp_path / "ray", AblationConfig(**{**cfg.__dict__, "backend": "ray", "address": cluster}),
+                       log=lambda *_: None)  # fmt: skip
+    ray.shutdown()
+    assert on_ray["rows"] == seq["rows"]
+    assert (tmp_path / "ray" / "ablations.md").read_text() == (tmp_path / "seq" / "ablations.md").read_text()
 
 
 def test_the_multi_robot_study_on_a_cluster_equals_the_sequential_run(cluster, tmp_path):

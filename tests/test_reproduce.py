@@ -8,7 +8,7 @@ import pytest
 
 from experiments.reproduce import default_tree, reproduce
 from experiments.settings import apply
-from mcofis.trainer import Trainer
+from mcofis.trainer import RunsTrainer
 
 TOY = apply(default_tree(), {"teacher_trials": 4, "episodes": 4, "snapshot_every": 2, "test_trials": 8,
                              "ceiling_trials": 4})
@@ -55,20 +55,35 @@ def test_pipeline_writes_every_artefact_and_caches(tmp_path):
     assert {p: p.stat().st_mtime_ns for p in tmp_path.rglob("*.pt")} == stamp
 
 
-def test_a_killed_run_resumes_to_the_same_result(tmp_path, monkeypatch):
-    reproduce(tmp_path / "whole", seeds=1, tree=TOY, log=_quiet)
-    original = Trainer.run_episodes
+@pytest.mark.parametrize("runs_per_process", [1, 10])
+def test_a_killed_run_resumes_to_the_same_result(tmp_path, monkeypatch, runs_per_process):
+    reproduce(tmp_path / "whole", seeds=1, tree=TOY, log=_quiet, runs_per_process=runs_per_process)
+    original = RunsTrainer.run_episodes
 
     def killed(self):
         if self.episode == 2:
             raise KeyboardInterrupt
         return original(self)
 
-    monkeypatch.setattr(Trainer, "run_episodes", killed)
+    monkeypatch.setattr(RunsTrainer, "run_episodes", killed)
     with pytest.raises(KeyboardInterrupt):
-        reproduce(tmp_path / "cut", seeds=1, tree=TOY, log=_quiet)
-    monkeypatch.setattr(Trainer, "run_episodes", original)
-    reproduce(tmp_path / "cut", seeds=1, tree=TOY, log=_quiet)
+        reproduce(tmp_path / "cut", seeds=1, tree=TOY, log=_quiet, runs_per_process=runs_per_process)
+    monkeypatch.setattr(RunsTrainer, "run_episodes", original)
+    reproduce(tmp_path / "cut", seeds=1, tree=TOY, log=_quiet, runs_per_process=runs_per_process)
     whole = json.loads((tmp_path / "whole" / "seed_0" / "evaluation" / "metrics.json").read_text())["metrics"]
     cut = json.loads((tmp_path / "cut" / "seed_0" / "evaluation" / "metrics.json").read_text())["metrics"]
     assert whole == cut
+
+
+def test_a_stacked_seed_gives_the_same_numbers_in_any_group_and_its_own_cache(tmp_path):
+    """Seeds 0 and 1 stacked together (four runs) or each with its own two arms: the same actors. Training
+    them alone (runs_per_process = 1) is the lone learner's arithmetic: other numbers, and a cache of its own."""
+    reproduce(tmp_path / "together", seeds=2, tree=TOY, log=_quiet, runs_per_process=4)
+    reproduce(tmp_path / "pairs", seeds=2, tree=TOY, log=_quiet, runs_per_process=2)
+    for seed in (0, 1):
+        for arm in ("supervised_rl", "rl_only"):
+            a, b = (tmp_path / d / f"seed_{seed}" / arm / "actor.pt" for d in ("together", "pairs"))
+            assert a.read_bytes() == b.read_bytes()
+    stamp = (tmp_path / "pairs" / "seed_0" / "rl_only" / "actor.pt").read_bytes()
+    reproduce(tmp_path / "pairs", seeds=2, tree=TOY, log=_quiet, runs_per_process=1)  # not the stacked cache
+    assert (tmp_path / "pairs" / "seed_0" / "rl_only" / "actor.pt").read_bytes() != stamp

@@ -2,5 +2,6 @@
 
 from mcofis.algorithms.ddpg import DDPG, DDPGConfig
 from mcofis.algorithms.learner import Learner
+from mcofis.algorithms.stacked import StackedDDPG
 
-__all__ = ["DDPG", "DDPGConfig", "Learner"]
+__all__ = ["DDPG", "DDPGConfig", "Learner", "StackedDDPG"]
