@@ -13,47 +13,18 @@ from __future__ import annotations
 
 import json
 from collections.abc import Callable
-from dataclasses import asdict, dataclass
+from dataclasses import asdict
 from pathlib import Path
 
 import numpy as np
 
+from experiments.protocol import AblationConfig, default_tree
 from experiments.report import over_seeds, paired_over_seeds
-from experiments.reproduce import default_tree, reproduce
+from experiments.reproduce import reproduce
 from experiments.settings import apply
-from experiments.units import BACKENDS, RUNS_PER_PROCESS, Shared, run_units
+from experiments.units import Shared, run_units
 from experiments.variants import VARIANTS
-from odor_marl.checks import check_choice, check_int, coerce_numbers
 from odor_marl.io import atomic_path, write_json
-
-
-@dataclass(frozen=True)
-class AblationConfig:
-    """``variants`` (names in ``VARIANTS``) over ``seeds`` seeds in ``world``; ``base``: settings for every
-    variant first (``{key: value}`` as for ``--set``, e.g. smaller sizes for a quick look); each variant's
-    reproduction stacks ``runs_per_process`` training runs (``odor-marl reproduce --runs-per-process``)."""
-
-    world: str = "paper_calibrated"
-    seeds: int = 5
-    variants: tuple[str, ...] = tuple(VARIANTS)
-    trials: str = "validation"
-    base: tuple[tuple[str, object], ...] = ()
-    runs_per_process: int = RUNS_PER_PROCESS
-    backend: str = "sequential"  # the variants in turn, or as units on Ray (same results)
-    address: str | None = None
-
-    def __post_init__(self) -> None:
-        coerce_numbers(self)
-        object.__setattr__(self, "variants", tuple(self.variants))
-        base = self.base.items() if isinstance(self.base, dict) else self.base
-        object.__setattr__(self, "base", tuple((str(k), v) for k, v in base))
-        apply(default_tree(), dict(self.base))  # unknown settings are refused here
-        check_int("seeds", self.seeds, 1, 1000)
-        for v in self.variants:
-            check_choice("variants", v, list(VARIANTS))
-        check_choice("trials", self.trials, ("test", "validation"))
-        check_int("runs_per_process", self.runs_per_process, 1, 10**4)
-        check_choice("backend", self.backend, BACKENDS)
 
 
 def folder_name(variant: str) -> str:
@@ -135,3 +106,6 @@ def table(rows: dict, cfg: AblationConfig) -> str:
                  "actors with their readings masked (pooled trials). Stable: no seed ends more than 5 points below "
                  "its clone. Helps: stable, and above the clone and Upwind with p < 0.05.")  # fmt: skip
     return "\n".join(lines) + "\n"
+
+
+__all__ = ["AblationConfig", "ablations", "compare", "folder_name", "table"]

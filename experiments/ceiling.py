@@ -21,9 +21,10 @@ from tqdm.auto import tqdm
 
 from baselines import FuzzyLevyTaxis, Straight, Upwind
 from experiments.search import Scorer, generation, teacher_from_vector, teacher_start
+from mcofis.config import SupervisedConfig
 from mcofis.controller import ActorController
 from mcofis.model import MCOTSK
-from mcofis.supervised import SupervisedConfig, train_supervised
+from mcofis.supervised import train_supervised
 from odor_marl.checks import check_choice, check_int, coerce_numbers
 from odor_marl.config import make_config
 from odor_marl.datasets import collect_pairs

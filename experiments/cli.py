@@ -219,16 +219,17 @@ ENV_COMMANDS = ("evaluate_command", "collect", "episode", "plume_bank")
 
 
 def check_settings(args: argparse.Namespace) -> None:
-    """Resolve ``--config`` and ``--set`` of an env-only command (``ENV_COMMANDS``, ``plume``), raising its
-    config error; the command resolves them again with the same functions (``experiments.settings``)."""
-    if args.func not in (*ENV_COMMANDS, "plume"):
-        return
-    from experiments import settings
+    """Resolve the settings of an env-only command (``ENV_COMMANDS``, ``plume``) or of a learning command
+    (``experiments.protocol.TREES``), raising its config error; the command resolves them again with the same
+    functions (``experiments.settings``, ``experiments.protocol``), none of which loads torch."""
+    from experiments import protocol, settings
 
     if args.func == "plume":
         settings.plume_config(args.noise, args.set)
-    else:
+    elif args.func in ENV_COMMANDS:
         settings.search_config(args.config, args.set)
+    elif args.func in protocol.TREES:
+        protocol.TREES[args.func](args)
 
 
 def main(argv: list[str] | None = None) -> int:

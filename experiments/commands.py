@@ -9,18 +9,15 @@ from pathlib import Path
 import numpy as np
 
 from baselines import CONTROLLERS
-from experiments import settings
+from experiments import protocol, settings
 from experiments.figures import plot_comparison, plot_memberships, plot_trajectory, trial_video
 from experiments.training import run_training, save_supervised_run
-from mcofis.algorithms.ddpg import DDPGConfig
 from mcofis.controller import ActorController
-from mcofis.model import MCOTSK, MCOTSKConfig
+from mcofis.model import MCOTSK
 from mcofis.rules import format_rules, loss_response
-from mcofis.supervised import SupervisedConfig, train_supervised
-from mcofis.trainer import TrainConfig
+from mcofis.supervised import train_supervised
 from odor_marl import numerics
 from odor_marl.checks import did_you_mean
-from odor_marl.config import make_config
 from odor_marl.controllers import OdourBlind
 from odor_marl.datasets import collect_pairs, save_pairs
 from odor_marl.evaluation import evaluate, median_success_trial, paired_test, record_plume, save_results
@@ -176,16 +173,7 @@ def collect(args: argparse.Namespace) -> int:
 
 
 def bc(args: argparse.Namespace) -> int:
-    with np.load(args.data) as data:
-        if "state" not in data or "action" not in data:
-            raise ValueError(f"{args.data} holds no teacher data (arrays 'state' and 'action'; see odor-marl collect)")
-        inputs, targets = data["state"], data["action"]
-    model = MCOTSKConfig(n_inputs=inputs.shape[1], n_outputs=targets.shape[1],
-                         input_names=tuple(f"x{m}" for m in range(inputs.shape[1])) if inputs.shape[1] != 2 else
-                         MCOTSKConfig.input_names)  # fmt: skip
-    shorthands = {"n_rules": args.rules, "supervised.seed": args.seed}
-    overrides = {k: v for k, v in shorthands.items() if v is not None} | settings.parse_set(args.set)
-    tree = settings.apply({"model": model, "supervised": SupervisedConfig()}, overrides)
+    tree, inputs, targets = protocol.bc_tree(args)
     t0 = time.perf_counter()
     actor, history = train_supervised(inputs, targets, tree["model"], tree["supervised"])
     out = save_supervised_run(args.out, actor, history, {"data": str(args.data), **settings.to_dict(tree)})
@@ -196,11 +184,7 @@ def bc(args: argparse.Namespace) -> int:
 
 
 def train_command(args: argparse.Namespace) -> int:
-    shorthands = {"episodes": args.episodes, "sharing": args.sharing, "rho": args.rho, "train.seed": args.seed,
-                  "reuse_plume": False if args.fresh_plume else None}  # fmt: skip
-    overrides = {k: v for k, v in shorthands.items() if v is not None} | settings.parse_set(args.set)
-    tree = settings.apply({"search": make_config(args.config), "ddpg": DDPGConfig(), "train": TrainConfig()},
-                          overrides)  # fmt: skip
+    tree = protocol.train_tree(args)
     resolved = {**settings.to_dict(tree), "actor": args.actor}
     t0 = time.perf_counter()
     try:
@@ -216,23 +200,9 @@ def train_command(args: argparse.Namespace) -> int:
 
 
 def reproduce_command(args: argparse.Namespace) -> int:
-    from experiments.reproduce import default_tree, reproduce
+    from experiments.reproduce import reproduce
 
-    if args.seeds < 1:
-        raise ValueError(f"--seeds = {args.seeds} must be at least 1")
-    from experiments.variants import VARIANTS
-
-    if args.variant is not None and args.variant not in VARIANTS:
-        raise ValueError(f"unknown --variant {args.variant!r}; variants are {sorted(VARIANTS)}")
-    shorthands = {"episodes": args.episodes, "snapshot_every": args.snapshot_every, "test_trials": args.trials,
-                  "teacher_trials": args.teacher_trials, "world": args.world}  # fmt: skip
-    overrides = {**(VARIANTS[args.variant] if args.variant else {}),
-                 **{k: v for k, v in shorthands.items() if v is not None}}  # fmt: skip
-    tree = default_tree()
-    search_fields = settings.field_names(tree["env"])
-    # Bare SearchConfig/PlumeConfig names are ablations of both envs (the ``env`` section).
-    overrides |= {(f"env.{k}" if k in search_fields else k): v for k, v in settings.parse_set(args.set).items()}
-    tree = settings.apply(tree, overrides)
+    tree = protocol.reproduce_tree(args)
     t0 = time.perf_counter()
     report = reproduce(args.out, args.seeds, tree, backend=args.backend, address=args.address,
                        runs_per_process=args.runs_per_process)  # fmt: skip
@@ -281,10 +251,9 @@ def sensitivity_command(args: argparse.Namespace) -> int:
 
 
 def ablations_command(args: argparse.Namespace) -> int:
-    from experiments.ablations import AblationConfig, ablations
+    from experiments.ablations import ablations
 
-    shorthands = {k: v for k, v in {"backend": args.backend, "address": args.address}.items() if v is not None}
-    cfg = settings.apply({"ablations": AblationConfig()}, shorthands | settings.parse_set(args.set))["ablations"]
+    cfg = protocol.ablations_tree(args)["ablations"]
     t0 = time.perf_counter()
     ablations(args.out, cfg)
     print((Path(args.out) / "ablations.md").read_text())

@@ -37,11 +37,11 @@ from experiments.reproduce import Stage
 from experiments.search import Scorer, generation
 from experiments.training import method_file
 from experiments.units import BACKENDS, run_units
-from mcofis.algorithms.ddpg import DDPGConfig
+from mcofis.config import DDPGConfig, MCOTSKConfig, SupervisedConfig, TrainConfig
 from mcofis.controller import ActorController
-from mcofis.model import MCOTSK, MCOTSKConfig
-from mcofis.supervised import SupervisedConfig, train_supervised
-from mcofis.trainer import TrainConfig, Trainer
+from mcofis.model import MCOTSK
+from mcofis.supervised import train_supervised
+from mcofis.trainer import Trainer
 from odor_marl import numerics
 from odor_marl.checks import check_choice, check_int, coerce_numbers
 from odor_marl.config import SearchConfig, make_config

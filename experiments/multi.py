@@ -25,10 +25,10 @@ from experiments.judging import BLIND, ceiling, masked, odour_share
 from experiments.reproduce import Stage
 from experiments.settings import Tree, to_dict
 from experiments.training import initial_actor, method_file
-from mcofis.algorithms.ddpg import DDPGConfig
+from mcofis.config import DDPGConfig, SupervisedConfig, TrainConfig
 from mcofis.controller import ActorController
-from mcofis.supervised import SupervisedConfig, train_supervised
-from mcofis.trainer import TrainConfig, Trainer
+from mcofis.supervised import train_supervised
+from mcofis.trainer import Trainer
 from odor_marl import numerics
 from odor_marl.checks import check_choice, check_int, coerce_numbers
 from odor_marl.config import SearchConfig, make_config

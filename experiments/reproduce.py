@@ -17,7 +17,7 @@ from __future__ import annotations
 import json
 import shutil
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, replace
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -25,17 +25,17 @@ import numpy as np
 from baselines import FuzzyLevyTaxis, Straight, Upwind
 from experiments.figures import plot_comparison, plot_diagnostics, plot_learning_curve, plot_trajectory
 from experiments.judging import blind_policies, cached_blind_search
+from experiments.protocol import WORLDS, ReproduceConfig, default_tree
 from experiments.report import summarise
 from experiments.settings import Tree, to_dict
 from experiments.training import Run, checkpoint_episode, load_history, run_trainings, save_supervised_run
 from experiments.units import BACKENDS, RUNS_PER_PROCESS, Shared, run_units
-from mcofis.algorithms.ddpg import DDPGConfig
+from mcofis.config import DDPGConfig, TrainConfig
 from mcofis.controller import ActorController
-from mcofis.model import MCOTSK, MCOTSKConfig
-from mcofis.supervised import SupervisedConfig, train_supervised
-from mcofis.trainer import TrainConfig
+from mcofis.model import MCOTSK
+from mcofis.supervised import train_supervised
 from odor_marl import numerics
-from odor_marl.checks import check_choice, check_int, coerce_numbers
+from odor_marl.checks import check_choice, check_int
 from odor_marl.config import SearchConfig, make_config
 from odor_marl.controllers import OdourBlind
 from odor_marl.datasets import collect_pairs, save_pairs
@@ -44,45 +44,11 @@ from odor_marl.io import atomic_path, write_json
 from odor_marl.observations import feature_names, odour_columns
 from odor_marl.plume import FilamentPlume
 from odor_marl.plume.render import save_snapshot
-from odor_marl.seeds import BENCHMARK_FIRST, CALIBRATION_FIRST, VALIDATION_FIRST, check_test_trials, first_trial
+from odor_marl.seeds import check_test_trials, first_trial
 
-WORLDS = ("paper", "paper_calibrated")
 #: What the evaluation stage tests besides the snapshots (part of its cache key): a change reruns it.
 EVALUATED = ["teacher", "upwind", "straight", "blind levy", "blind direct", "RL only",
              "odour-blind: teacher, snapshot 0, final, RL only"]  # fmt: skip
-
-
-@dataclass(frozen=True)
-class ReproduceConfig:
-    """The protocol's own settings: the world (its training preset; the test preset is ``<world>_test``
-    unless ``test_config`` names another, e.g. ``paper_wide_test``), teacher trials and Monte Carlo
-    trials per model."""
-
-    world: str = "paper"
-    test_config: str | None = None
-    teacher_trials: int = 50
-    test_trials: int = 200
-    trials: str = "test"  # or "validation": trials kept apart for choosing among variants (odor_marl.seeds)
-    ceiling_trials: int = 200  # calibration trials on which the blind ceiling's constant policies are chosen
-
-    def __post_init__(self) -> None:
-        coerce_numbers(self)
-        check_choice("world", self.world, WORLDS)
-        check_choice("trials", self.trials, ("test", "validation"))
-        check_int("teacher_trials", self.teacher_trials, 1, 10**4)
-        check_int("test_trials", self.test_trials, 1, CALIBRATION_FIRST)
-        check_int("ceiling_trials", self.ceiling_trials, 1, VALIDATION_FIRST - BENCHMARK_FIRST)
-        make_config(self.test_env_name)  # an unknown preset is refused here
-
-    @property
-    def test_env_name(self) -> str:
-        return self.test_config or f"{self.world}_test"
-
-
-def default_tree() -> Tree:
-    """Every setting of a reproduction: ``env`` holds SearchConfig/PlumeConfig fields for both envs."""
-    return {"reproduce": ReproduceConfig(), "env": {}, "model": MCOTSKConfig(), "supervised": SupervisedConfig(),
-            "ddpg": DDPGConfig(), "train": TrainConfig()}  # fmt: skip
 
 
 def envs(tree: Tree) -> tuple[SearchConfig, SearchConfig]:
@@ -289,3 +255,6 @@ def reproduce(out: str | Path, seeds: int = 1, tree: Tree | None = None, log: Ca
     with atomic_path(out / "report.md") as tmp:
         tmp.write_text(report)
     return out / "report.md"
+
+
+__all__ = ["WORLDS", "ReproduceConfig", "Stage", "arm_labels", "default_tree", "envs", "reproduce", "run_seeds"]

@@ -23,8 +23,9 @@ from pathlib import Path
 
 from baselines import FuzzyLevyTaxis, Straight, SurgeCast, Upwind
 from experiments.cells import run_cells
+from mcofis.config import SupervisedConfig
 from mcofis.controller import ActorController
-from mcofis.supervised import SupervisedConfig, train_supervised
+from mcofis.supervised import train_supervised
 from odor_marl.checks import check_int, coerce_numbers
 from odor_marl.config import CALIBRATED_NOISE_GAIN, SearchConfig, make_config
 from odor_marl.datasets import collect_pairs

@@ -20,9 +20,9 @@ import torch
 from tqdm.auto import tqdm
 
 from experiments.figures import plot_losses, plot_rewards
-from mcofis.algorithms.ddpg import DDPGConfig
-from mcofis.model import MCOTSK, MCOTSKConfig, save_actor
-from mcofis.trainer import RunsTrainer, TrainConfig
+from mcofis.config import DDPGConfig, MCOTSKConfig, TrainConfig
+from mcofis.model import MCOTSK, save_actor
+from mcofis.trainer import RunsTrainer
 from odor_marl import numerics
 from odor_marl.config import SearchConfig
 from odor_marl.io import atomic_path, load_tensors, save_tensors, write_json

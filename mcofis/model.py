@@ -20,57 +20,18 @@ action bounds. Options, each off by a flag so that the plain Eqs. 1-5 model is o
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import asdict
 from pathlib import Path
 
 import numpy as np
 import torch
 from torch import nn
 
-from odor_marl.actions import LEVY_BOUNDS, LEVY_NAMES
-from odor_marl.checks import check_choice, check_int, check_number, coerce_numbers
+from mcofis.config import MCOTSKConfig
 from odor_marl.io import load_tensors, save_tensors
 
 #: What actor files are tagged with, and their format version.
 ACTOR_FILE, ACTOR_VERSION = "odor-marl MCOTSK actor", 1
-
-
-@dataclass(frozen=True)
-class MCOTSKConfig:
-    """Shape and options of an MCOTSK. ``output_bounds``: physical (low, high) per output, in order;
-    ``action_model``: the env action model its outputs are for (the paper's "levy": mu, alpha, beta)."""
-
-    n_inputs: int = 2
-    n_rules: int = 10
-    n_outputs: int = 3
-    consequent: str = "mcotsk"
-    firing: str = "product"
-    drop_rule: float = 0.2
-    layer_norm: bool = True
-    relu: bool = True
-    output_bounds: tuple[tuple[float, float], ...] = LEVY_BOUNDS
-    output_names: tuple[str, ...] = LEVY_NAMES
-    input_names: tuple[str, ...] = ("C_t", "dC_t")
-    action_model: str = "levy"
-
-    def __post_init__(self) -> None:
-        coerce_numbers(self)
-        object.__setattr__(self, "output_bounds", tuple(tuple(map(float, b)) for b in self.output_bounds))
-        object.__setattr__(self, "output_names", tuple(self.output_names))
-        object.__setattr__(self, "input_names", tuple(self.input_names))
-        check_int("n_inputs", self.n_inputs, 1, 1000)
-        check_int("n_rules", self.n_rules, 1, 100_000)
-        check_int("n_outputs", self.n_outputs, 1, 1000)
-        check_choice("consequent", self.consequent, ("mcotsk", "mimo"))
-        check_choice("firing", self.firing, ("product", "htsk"))
-        check_number("drop_rule", self.drop_rule, 0.0, 1.0, high_open=True)
-        check_choice("action_model", self.action_model, ("levy", "direct", "wind"))
-        if len(self.output_bounds) != self.n_outputs or len(self.output_names) != self.n_outputs:
-            raise ValueError(f"output_bounds and output_names need {self.n_outputs} entries (n_outputs)")
-        if len(self.input_names) != self.n_inputs:
-            raise ValueError(f"input_names needs {self.n_inputs} entries (n_inputs)")
-        for k, (lo, hi) in enumerate(self.output_bounds):
-            check_number(f"output_bounds[{k}][1]", hi, lo, low_open=True)
 
 
 class MCOTSK(nn.Module):

@@ -10,33 +10,13 @@ initialisation, the batches and DropRule.
 from __future__ import annotations
 
 import copy
-from dataclasses import asdict, dataclass
+from dataclasses import asdict
 
 import numpy as np
 import torch
 
-from mcofis.model import MCOTSK, MCOTSKConfig
-from odor_marl.checks import check_int, check_number, coerce_numbers
-
-
-@dataclass(frozen=True)
-class SupervisedConfig:
-    batch_size: int = 32
-    lr: float = 0.01
-    weight_decay: float = 0.0
-    validation_fraction: float = 0.2
-    patience: int = 40
-    max_epochs: int = 2000
-    seed: int = 0
-
-    def __post_init__(self) -> None:
-        coerce_numbers(self)
-        check_int("batch_size", self.batch_size, 1, 10**6)
-        check_number("lr", self.lr, 0.0, 10.0, low_open=True)
-        check_number("weight_decay", self.weight_decay, 0.0)
-        check_number("validation_fraction", self.validation_fraction, 0.0, 1.0, low_open=True, high_open=True)
-        check_int("patience", self.patience, 1, 10**6)
-        check_int("max_epochs", self.max_epochs, 1, 10**7)
+from mcofis.config import MCOTSKConfig, SupervisedConfig
+from mcofis.model import MCOTSK
 
 
 def train_supervised(

@@ -14,51 +14,23 @@ random comes from ``seed``; ``state_dict`` holds all of it, so a resumed run con
 from __future__ import annotations
 
 import copy
-from dataclasses import asdict, dataclass, replace
+from dataclasses import asdict, replace
 
 import numpy as np
 import torch
 
-from mcofis.algorithms.ddpg import DDPG, DDPGConfig
+from mcofis.algorithms.ddpg import DDPG
 from mcofis.algorithms.learner import Learner
 from mcofis.algorithms.maddpg import MADDPG
 from mcofis.algorithms.stacked import StackedDDPG
+from mcofis.config import SHARING, DDPGConfig, TrainConfig
 from mcofis.model import MCOTSK
-from odor_marl.checks import check_choice, check_int, coerce_numbers
+from odor_marl.checks import check_choice
 from odor_marl.config import SearchConfig
 from odor_marl.core import SearchCore, state_bounds
 from odor_marl.plume import RecordedPlume
 from odor_marl.rollout import Step, rollout
 from odor_marl.seeds import training_seeds
-
-SHARING = ("shared", "per_agent")
-
-
-@dataclass(frozen=True)
-class TrainConfig:
-    """The loop: ``episodes`` in all, an actor snapshot every ``snapshot_every`` and at the end, ``worlds``
-    episodes at once, ``updates_per_step`` learning steps per learner after every robot step."""
-
-    episodes: int = 360
-    snapshot_every: int = 20
-    sharing: str = "shared"
-    reuse_plume: bool = True  # one pre-generated plume for every training episode, as the authors did
-    worlds: int = 1
-    updates_per_step: int = 1
-    seed: int = 0
-
-    def __post_init__(self) -> None:
-        coerce_numbers(self)
-        check_int("episodes", self.episodes, 1, 10**7)
-        check_int("snapshot_every", self.snapshot_every, 1, 10**7)
-        check_choice("sharing", self.sharing, SHARING)
-        check_int("worlds", self.worlds, 1, 10**5)
-        check_int("updates_per_step", self.updates_per_step, 1, 10**4)
-        check_int("seed", self.seed, 0, 2**31)
-        for name in ("episodes", "snapshot_every"):
-            if getattr(self, name) % self.worlds:
-                raise ValueError(f"{name} = {getattr(self, name)} must be a multiple of worlds = {self.worlds}")
-
 
 ALGORITHMS = ("ddpg", "maddpg")
 

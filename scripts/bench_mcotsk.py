@@ -16,7 +16,8 @@ import odor_marl  # noqa: F401  isort: skip  (first: it pins the numeric code pa
 import numpy as np
 import torch
 
-from mcofis.model import MCOTSK, MCOTSKConfig
+from mcofis.config import MCOTSKConfig
+from mcofis.model import MCOTSK
 from mcofis.supervised import train_supervised
 
 

@@ -20,10 +20,11 @@ import time
 import numpy as np
 import torch
 
-from mcofis.algorithms.ddpg import DDPG, DDPGConfig
+from mcofis.algorithms.ddpg import DDPG
 from mcofis.algorithms.stacked import StackedDDPG
+from mcofis.config import DDPGConfig, TrainConfig
 from mcofis.model import MCOTSK
-from mcofis.trainer import RunsTrainer, TrainConfig, Trainer
+from mcofis.trainer import RunsTrainer, Trainer
 from odor_marl import make_config
 
 

@@ -8,8 +8,9 @@ from __future__ import annotations
 import cProfile
 import pstats
 
+from mcofis.config import TrainConfig
 from mcofis.model import MCOTSK
-from mcofis.trainer import TrainConfig, Trainer
+from mcofis.trainer import Trainer
 from odor_marl import make_config
 
 

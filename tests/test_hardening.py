@@ -196,10 +196,15 @@ def test_the_command_line_starts_without_the_library():
 
 @pytest.mark.parametrize("argv", [["evaluate", "--set", "gama=0.5"], ["collect", "--set", "noise_gain=-1"],
                                   ["episode", "--config", "nope"], ["plume", "--set", "model=nope"],
-                                  ["plume-bank", "--out", "b", "--set", "max_steps=0"]])  # fmt: skip
-def test_a_config_error_of_an_env_command_loads_neither_torch_nor_the_kernels(argv):
+                                  ["plume-bank", "--out", "b", "--set", "max_steps=0"],
+                                  ["train", "--set", "gamma=2"], ["bc", "--data", "missing.npz"],
+                                  ["reproduce", "--variant", "nope"], ["reproduce", "--set", "n_rules=0"],
+                                  ["reproduce", "--seeds", "5000"],
+                                  ["study", "ablations", "--set", "seeds=0"]])  # fmt: skip
+def test_a_config_error_loads_neither_torch_nor_the_kernels(argv):
     """The one-line error comes from ``cli.check_settings`` before the command imports torch, numba or the
-    plume's kernels (odor_marl's names load their modules on first use)."""
+    plume's kernels (odor_marl's and mcofis's names load their modules on first use; the learning commands'
+    settings live in ``mcofis.config`` and ``experiments.protocol``)."""
     import subprocess
     import sys
 

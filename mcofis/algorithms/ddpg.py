@@ -20,7 +20,6 @@ input standardisation instead of raw readings of O(1-1000).
 from __future__ import annotations
 
 import copy
-from dataclasses import dataclass
 
 import numpy as np
 import torch
@@ -28,56 +27,9 @@ from torch import nn
 
 from mcofis.algorithms.learner import Resumable
 from mcofis.algorithms.replay import ReplayBuffer
+from mcofis.config import DDPGConfig
 from mcofis.model import MCOTSK
-from odor_marl.checks import check_bool, check_choice, check_int, check_number, coerce_numbers
 from odor_marl.rollout import Step
-
-
-@dataclass(frozen=True)
-class DDPGConfig:
-    """Hyperparameters. From the paper: buffer 5,000, batch 32, actor lr 1e-4, critic lr 2e-3, rho 0.9.
-    From the authors' code: gamma 0.9, exploration noise std 1.0 decaying by 1e-4 per learning step to
-    0.1, learning after 3 x batch transitions, the critic's form; their code uses rho = 0.99 (tau = 0.01)."""
-
-    buffer_size: int = 5000
-    batch_size: int = 32
-    actor_lr: float = 1e-4
-    critic_lr: float = 2e-3
-    gamma: float = 0.9
-    rho: float = 0.9
-    noise_std: float = 1.0
-    noise_decay: float = 1e-4  # per learning step
-    noise_min: float = 0.1
-    learning_starts: int = 96  # 3 x batch
-    critic: str = "authors"
-    hidden: int = 30
-    critic_input: str = "raw"
-    actor_delay: int = 0
-    policy_delay: int = 1
-    twin_critics: bool = False
-    target_noise: float = 0.0
-    target_noise_clip: float = 0.5
-
-    def __post_init__(self) -> None:
-        coerce_numbers(self)
-        check_int("buffer_size", self.buffer_size, 1, 10**8)
-        check_int("batch_size", self.batch_size, 1, 10**6)
-        check_number("actor_lr", self.actor_lr, 0.0, 1.0, low_open=True)
-        check_number("critic_lr", self.critic_lr, 0.0, 1.0, low_open=True)
-        check_number("gamma", self.gamma, 0.0, 1.0)
-        check_number("rho", self.rho, 0.0, 1.0)
-        check_number("noise_std", self.noise_std, 0.0)
-        check_number("noise_decay", self.noise_decay, 0.0)
-        check_number("noise_min", self.noise_min, 0.0)
-        check_int("learning_starts", self.learning_starts, 0, 10**9)
-        check_choice("critic", self.critic, ("authors", "mlp"))
-        check_int("hidden", self.hidden, 1, 10**5)
-        check_choice("critic_input", self.critic_input, ("raw", "standardised"))
-        check_int("actor_delay", self.actor_delay, 0, 10**9)
-        check_int("policy_delay", self.policy_delay, 1, 1000)
-        check_number("target_noise", self.target_noise, 0.0, 10.0)
-        check_number("target_noise_clip", self.target_noise_clip, 0.0, 10.0)
-        check_bool("twin_critics", self.twin_critics)
 
 
 class Critic(nn.Module):

@@ -1,0 +1,147 @@
+"""The settings of the learning stages, as dataclasses that check their fields: the MCOTSK's shape and options
+(``mcofis.model``), behaviour cloning (``mcofis.supervised``), DDPG (``mcofis.algorithms.ddpg``) and the training
+loop (``mcofis.trainer``). Free of torch, so that a command line can read and check them before loading it."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from odor_marl.actions import LEVY_BOUNDS, LEVY_NAMES
+from odor_marl.checks import check_bool, check_choice, check_int, check_number, coerce_numbers
+
+
+@dataclass(frozen=True)
+class MCOTSKConfig:
+    """Shape and options of an MCOTSK. ``output_bounds``: physical (low, high) per output, in order;
+    ``action_model``: the env action model its outputs are for (the paper's "levy": mu, alpha, beta)."""
+
+    n_inputs: int = 2
+    n_rules: int = 10
+    n_outputs: int = 3
+    consequent: str = "mcotsk"
+    firing: str = "product"
+    drop_rule: float = 0.2
+    layer_norm: bool = True
+    relu: bool = True
+    output_bounds: tuple[tuple[float, float], ...] = LEVY_BOUNDS
+    output_names: tuple[str, ...] = LEVY_NAMES
+    input_names: tuple[str, ...] = ("C_t", "dC_t")
+    action_model: str = "levy"
+
+    def __post_init__(self) -> None:
+        coerce_numbers(self)
+        object.__setattr__(self, "output_bounds", tuple(tuple(map(float, b)) for b in self.output_bounds))
+        object.__setattr__(self, "output_names", tuple(self.output_names))
+        object.__setattr__(self, "input_names", tuple(self.input_names))
+        check_int("n_inputs", self.n_inputs, 1, 1000)
+        check_int("n_rules", self.n_rules, 1, 100_000)
+        check_int("n_outputs", self.n_outputs, 1, 1000)
+        check_choice("consequent", self.consequent, ("mcotsk", "mimo"))
+        check_choice("firing", self.firing, ("product", "htsk"))
+        check_number("drop_rule", self.drop_rule, 0.0, 1.0, high_open=True)
+        check_choice("action_model", self.action_model, ("levy", "direct", "wind"))
+        if len(self.output_bounds) != self.n_outputs or len(self.output_names) != self.n_outputs:
+            raise ValueError(f"output_bounds and output_names need {self.n_outputs} entries (n_outputs)")
+        if len(self.input_names) != self.n_inputs:
+            raise ValueError(f"input_names needs {self.n_inputs} entries (n_inputs)")
+        for k, (lo, hi) in enumerate(self.output_bounds):
+            check_number(f"output_bounds[{k}][1]", hi, lo, low_open=True)
+
+
+@dataclass(frozen=True)
+class SupervisedConfig:
+    batch_size: int = 32
+    lr: float = 0.01
+    weight_decay: float = 0.0
+    validation_fraction: float = 0.2
+    patience: int = 40
+    max_epochs: int = 2000
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        coerce_numbers(self)
+        check_int("batch_size", self.batch_size, 1, 10**6)
+        check_number("lr", self.lr, 0.0, 10.0, low_open=True)
+        check_number("weight_decay", self.weight_decay, 0.0)
+        check_number("validation_fraction", self.validation_fraction, 0.0, 1.0, low_open=True, high_open=True)
+        check_int("patience", self.patience, 1, 10**6)
+        check_int("max_epochs", self.max_epochs, 1, 10**7)
+
+
+@dataclass(frozen=True)
+class DDPGConfig:
+    """Hyperparameters. From the paper: buffer 5,000, batch 32, actor lr 1e-4, critic lr 2e-3, rho 0.9.
+    From the authors' code: gamma 0.9, exploration noise std 1.0 decaying by 1e-4 per learning step to
+    0.1, learning after 3 x batch transitions, the critic's form; their code uses rho = 0.99 (tau = 0.01)."""
+
+    buffer_size: int = 5000
+    batch_size: int = 32
+    actor_lr: float = 1e-4
+    critic_lr: float = 2e-3
+    gamma: float = 0.9
+    rho: float = 0.9
+    noise_std: float = 1.0
+    noise_decay: float = 1e-4  # per learning step
+    noise_min: float = 0.1
+    learning_starts: int = 96  # 3 x batch
+    critic: str = "authors"
+    hidden: int = 30
+    critic_input: str = "raw"
+    actor_delay: int = 0
+    policy_delay: int = 1
+    twin_critics: bool = False
+    target_noise: float = 0.0
+    target_noise_clip: float = 0.5
+
+    def __post_init__(self) -> None:
+        coerce_numbers(self)
+        check_int("buffer_size", self.buffer_size, 1, 10**8)
+        check_int("batch_size", self.batch_size, 1, 10**6)
+        check_number("actor_lr", self.actor_lr, 0.0, 1.0, low_open=True)
+        check_number("critic_lr", self.critic_lr, 0.0, 1.0, low_open=True)
+        check_number("gamma", self.gamma, 0.0, 1.0)
+        check_number("rho", self.rho, 0.0, 1.0)
+        check_number("noise_std", self.noise_std, 0.0)
+        check_number("noise_decay", self.noise_decay, 0.0)
+        check_number("noise_min", self.noise_min, 0.0)
+        check_int("learning_starts", self.learning_starts, 0, 10**9)
+        check_choice("critic", self.critic, ("authors", "mlp"))
+        check_int("hidden", self.hidden, 1, 10**5)
+        check_choice("critic_input", self.critic_input, ("raw", "standardised"))
+        check_int("actor_delay", self.actor_delay, 0, 10**9)
+        check_int("policy_delay", self.policy_delay, 1, 1000)
+        check_number("target_noise", self.target_noise, 0.0, 10.0)
+        check_number("target_noise_clip", self.target_noise_clip, 0.0, 10.0)
+        check_bool("twin_critics", self.twin_critics)
+
+
+SHARING = ("shared", "per_agent")
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """The loop: ``episodes`` in all, an actor snapshot every ``snapshot_every`` and at the end, ``worlds``
+    episodes at once, ``updates_per_step`` learning steps per learner after every robot step."""
+
+    episodes: int = 360
+    snapshot_every: int = 20
+    sharing: str = "shared"
+    reuse_plume: bool = True  # one pre-generated plume for every training episode, as the authors did
+    worlds: int = 1
+    updates_per_step: int = 1
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        coerce_numbers(self)
+        check_int("episodes", self.episodes, 1, 10**7)
+        check_int("snapshot_every", self.snapshot_every, 1, 10**7)
+        check_choice("sharing", self.sharing, SHARING)
+        check_int("worlds", self.worlds, 1, 10**5)
+        check_int("updates_per_step", self.updates_per_step, 1, 10**4)
+        check_int("seed", self.seed, 0, 2**31)
+        for name in ("episodes", "snapshot_every"):
+            if getattr(self, name) % self.worlds:
+                raise ValueError(f"{name} = {getattr(self, name)} must be a multiple of worlds = {self.worlds}")
+
+
+__all__ = ["SHARING", "DDPGConfig", "MCOTSKConfig", "SupervisedConfig", "TrainConfig"]
