@@ -1,16 +1,18 @@
 """A short pipeline whose bytes tie this machine's numbers to everyone else's.
 
 Collect 5 teacher trials of the paper's task, behaviour-clone for 20 epochs, 200 DDPG learning steps from
-the clone, then a 20-trial Monte Carlo test: every stage that the project's figures depend on (the plume's
-numba kernels, numpy, torch's CPU kernels and BLAS), at toy size (~10 s). ``fingerprint()`` returns the
-SHA-256 of each stage's output; ``tests/test_numerics.py`` runs it under every setting a different CPU
-would pick and compares it with the committed golden fingerprint, ``tests/data/fingerprint.json``
-(``python -m experiments.fingerprint > tests/data/fingerprint.json`` writes it; a change that moves any
-number of the pipeline must rewrite it, and say why).
+the clone, a 20-trial Monte Carlo test, then 100 learning steps of two runs stacked (``StackedDDPG``): every
+stage that the project's figures depend on (the plume's numba kernels, numpy, torch's CPU kernels and BLAS,
+batched products included), at toy size (~10 s). ``fingerprint()`` returns the SHA-256 of each stage's output;
+``tests/test_numerics.py`` runs it under every setting a different CPU would pick and compares it with the
+committed golden fingerprint, ``tests/data/fingerprint.json`` (``python -m experiments.fingerprint >
+tests/data/fingerprint.json`` writes it; a change that moves any number of the pipeline must rewrite it, and
+say why).
 """
 
 from __future__ import annotations
 
+import copy
 import hashlib
 import json
 
@@ -34,7 +36,8 @@ def fingerprint() -> dict[str, str]:
     import torch
 
     from baselines import FuzzyLevyTaxis
-    from mcofis import ActorController, DDPGConfig, SupervisedConfig, TrainConfig, Trainer, train_supervised
+    from mcofis import DDPG, ActorController, DDPGConfig, SupervisedConfig, TrainConfig, Trainer, train_supervised
+    from mcofis.algorithms import StackedDDPG
     from odor_marl import make_config
     from odor_marl.datasets import collect_pairs
     from odor_marl.evaluation import run_trials
@@ -51,11 +54,19 @@ def fingerprint() -> dict[str, str]:
         trainer.run_episodes()
     trials = run_trials(ActorController(trainer.actors[0]), test_world, 20)
     teacher = run_trials(FuzzyLevyTaxis(), test_world, 20)
+    # Two runs stacked (the clone and its trained self) on the lone run's transitions: the batched products.
+    members = [DDPG(copy.deepcopy(a).eval(), DDPGConfig(), seed=k) for k, a in enumerate((clone, learner.actor))]
+    for member in members:
+        member.buffer.load_state_dict(learner.buffer.state_dict())
+    stacked = StackedDDPG(members, [torch.Generator().manual_seed(k) for k in range(2)])
+    for _ in range(100):
+        stacked.update(np.ones(2, bool))
     return {
         "teacher_pairs": _digest(pairs["state"], pairs["action"]),
         "clone": _digest(*weights(clone)),
         "ddpg": _digest(*weights(trainer.actors[0]), np.asarray(trainer.history["critic_loss"][:200])),
         "evaluation": _digest(trials.status, trials.steps, trials.path, teacher.status, teacher.path),
+        "stacked": _digest(*(w for m in members for w in weights(m.actor))),
         "torch_cpu_capability": torch.backends.cpu.get_cpu_capability(),
     }
 

@@ -5,7 +5,7 @@ The names below load their modules on first use (PEP 562): the settings (``mcofi
 checked without loading torch."""
 
 from odor_marl import numerics  # isort: skip  (first: pins the numeric code paths before numpy and torch load)
-from importlib import import_module
+from odor_marl.lazy import lazy_names  # isort: skip
 
 #: Each public name and the module that holds it.
 _HOMES = {"DDPG": "algorithms.ddpg", "DDPGConfig": "config", "ActorController": "controller", "MCOTSK": "model",
@@ -13,17 +13,6 @@ _HOMES = {"DDPG": "algorithms.ddpg", "DDPGConfig": "config", "ActorController": 
           "Trainer": "trainer", "train": "trainer", "train_supervised": "supervised"}  # fmt: skip
 __all__ = sorted(_HOMES)
 
-
-def __getattr__(name: str):
-    if name in _HOMES:
-        value = getattr(import_module(f"mcofis.{_HOMES[name]}"), name)
-        globals()[name] = value
-        return value
-    raise AttributeError(f"module 'mcofis' has no attribute {name!r}")
-
-
-def __dir__() -> list[str]:
-    return sorted([*globals(), *_HOMES])
-
+__getattr__, __dir__ = lazy_names(__name__, _HOMES, globals())
 
 numerics.warn_if_unpinned()  # torch imported before odor_marl keeps its CPU-specific kernels

@@ -8,34 +8,20 @@ from odor_marl import numerics
 
 numerics.pin()  # before numpy, numba and torch load: the same numbers on any x86-64 CPU
 
-from importlib import import_module
-
 import gymnasium
+
+from odor_marl.lazy import lazy_names
 
 #: Each public name and the module that holds it. PettingZoo's convention: ``env()`` is the AEC env,
 #: ``parallel_env()`` the parallel one.
-_HOMES = {"PRESETS": ("config", "PRESETS"), "SearchConfig": ("config", "SearchConfig"),
-          "make_config": ("config", "make_config"), "SearchCore": ("core", "SearchCore"),
-          "FilamentPlume": ("plume", "FilamentPlume"), "GaussianPlume": ("plume", "GaussianPlume"),
-          "PlumeConfig": ("plume", "PlumeConfig"), "PlumeModel": ("plume", "PlumeModel"),
-          "OdorSearchEnv": ("search_env", "OdorSearchEnv"), "aec_env": ("search_env", "aec_env"),
-          "env": ("search_env", "aec_env"), "parallel_env": ("search_env", "parallel_env")}  # fmt: skip
+_HOMES = {"PRESETS": "config", "SearchConfig": "config", "make_config": "config", "SearchCore": "core",
+          "FilamentPlume": "plume", "GaussianPlume": "plume", "PlumeConfig": "plume", "PlumeModel": "plume",
+          "OdorSearchEnv": "search_env", "aec_env": "search_env", "env": "search_env:aec_env",
+          "parallel_env": "search_env"}  # fmt: skip
 __all__ = sorted(_HOMES)
 __version__ = "0.1.0"
 
-
-def __getattr__(name: str):
-    if name in _HOMES:
-        module, attribute = _HOMES[name]
-        value = getattr(import_module(f"odor_marl.{module}"), attribute)
-        globals()[name] = value
-        return value
-    raise AttributeError(f"module 'odor_marl' has no attribute {name!r}")
-
-
-def __dir__() -> list[str]:
-    return sorted([*globals(), *_HOMES])
-
+__getattr__, __dir__ = lazy_names(__name__, _HOMES, globals())
 
 numerics.warn_if_unpinned()
 

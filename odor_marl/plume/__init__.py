@@ -4,7 +4,7 @@ The names below load their modules on first use (PEP 562), so a config can be re
 loading the compiled kernels.
 """
 
-from importlib import import_module
+from odor_marl.lazy import lazy_names
 
 #: Each public name and the module that holds it.
 _HOMES = {"BankPlume": "bank", "write_bank": "bank", "PlumeConfig": "config", "allow_imports": "factory",
@@ -13,13 +13,4 @@ _HOMES = {"BankPlume": "bank", "write_bank": "bank", "PlumeConfig": "config", "a
 __all__ = sorted(_HOMES)
 
 
-def __getattr__(name: str):
-    if name in _HOMES:
-        value = getattr(import_module(f"odor_marl.plume.{_HOMES[name]}"), name)
-        globals()[name] = value
-        return value
-    raise AttributeError(f"module 'odor_marl.plume' has no attribute {name!r}")
-
-
-def __dir__() -> list[str]:
-    return sorted([*globals(), *_HOMES])
+__getattr__, __dir__ = lazy_names(__name__, _HOMES, globals())
