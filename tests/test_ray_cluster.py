@@ -6,7 +6,6 @@ process of this machine, as ``ray stop`` does."""
 from __future__ import annotations
 
 import json
-import os
 import shutil
 import socket
 import subprocess
@@ -36,12 +35,9 @@ def cluster(tmp_path_factory):
     if cli is None:
         pytest.skip("the ray command is not installed")
     ray.shutdown()  # a driver connected to an earlier local Ray would otherwise stay on it
-    # Ray 2.61 starts clusters with token authentication: one token for every node and the driver.
-    home = tmp_path_factory.mktemp("ray_home")
-    subprocess.run([cli, "get-auth-token", "--generate"], check=True, capture_output=True,
-                   env={**os.environ, "HOME": str(home)})  # fmt: skip
-    patch = pytest.MonkeyPatch()
-    patch.setenv("RAY_AUTH_TOKEN_PATH", str(home / ".ray" / "auth_token"))
+    # Ray 2.61 starts clusters with token authentication: every node and the driver need one token. The default
+    # file (~/.ray/auth_token, made here if missing) is the one a driver that already ran a local Ray holds.
+    subprocess.run([cli, "get-auth-token", "--generate"], check=True, capture_output=True)
     port = _free_port()
     common = ["--num-cpus=1", "--disable-usage-stats"]
     head = [cli, "start", "--head", f"--port={port}", "--include-dashboard=false",
@@ -53,7 +49,6 @@ def cluster(tmp_path_factory):
     finally:
         ray.shutdown()
         subprocess.run([cli, "stop", "--force"], capture_output=True)
-        patch.undo()
 
 
 def _alive_nodes() -> int:
