@@ -12,6 +12,7 @@ from baselines import CONTROLLERS
 from experiments import protocol, settings
 from experiments.figures import plot_comparison, plot_memberships, plot_trajectory, trial_video
 from experiments.training import run_training, save_supervised_run
+from mcofis.config import learner_section
 from mcofis.controller import ActorController
 from mcofis.model import MCOTSK
 from mcofis.rules import format_rules, loss_response
@@ -188,7 +189,8 @@ def train_command(args: argparse.Namespace) -> int:
     resolved = {**settings.to_dict(tree), "actor": args.actor}
     t0 = time.perf_counter()
     try:
-        trainer = run_training(args.out, tree["search"], args.actor, tree["ddpg"], tree["train"], args.resume,
+        learner = tree[learner_section(tree["train"].algorithm)]
+        trainer = run_training(args.out, tree["search"], args.actor, learner, tree["train"], args.resume,
                                args.tensorboard, resolved, args.overwrite)  # fmt: skip
     except KeyboardInterrupt:
         print(f"\ninterrupted: {args.out}/checkpoint.pt holds the last finished episode; add --resume to go on")

@@ -49,10 +49,10 @@ def fingerprint() -> dict[str, str]:
     pairs = collect_pairs(FuzzyLevyTaxis(), train_world, trials=5)
     clone, _ = train_supervised(pairs["state"], pairs["action"], config=SupervisedConfig(max_epochs=20))
     trainer = Trainer(clone, train_world, DDPGConfig(), TrainConfig(episodes=100, snapshot_every=100))
-    learner = trainer.learners[0]
+    learner = trainer.learner.members[0]
     while learner.learn_steps < 200:
         trainer.run_episodes()
-    trials = run_trials(ActorController(trainer.actors[0]), test_world, 20)
+    trials = run_trials(ActorController(learner.actor), test_world, 20)
     teacher = run_trials(FuzzyLevyTaxis(), test_world, 20)
     # Two runs stacked (the clone and its trained self) on the lone run's transitions: the batched products.
     members = [DDPG(copy.deepcopy(a).eval(), DDPGConfig(), seed=k) for k, a in enumerate((clone, learner.actor))]
@@ -64,7 +64,7 @@ def fingerprint() -> dict[str, str]:
     return {
         "teacher_pairs": _digest(pairs["state"], pairs["action"]),
         "clone": _digest(*weights(clone)),
-        "ddpg": _digest(*weights(trainer.actors[0]), np.asarray(trainer.history["critic_loss"][:200])),
+        "ddpg": _digest(*weights(learner.actor), np.asarray(trainer.histories[0]["critic_loss"][:200])),
         "evaluation": _digest(trials.status, trials.steps, trials.path, teacher.status, teacher.path),
         "stacked": _digest(*(w for m in members for w in weights(m.actor))),
         "torch_cpu_capability": torch.backends.cpu.get_cpu_capability(),

@@ -184,11 +184,11 @@ def train(actor: MCOTSK, env: SearchConfig, cfg: MemoryConfig, seed: int, ddpg: 
           algorithm: str = "ddpg") -> MCOTSK:  # fmt: skip
     """``episodes`` of DDPG (or MADDPG) from ``actor``, fresh plumes, the robots sharing one actor."""
     run = TrainConfig(episodes=cfg.episodes, snapshot_every=cfg.episodes, worlds=cfg.worlds, reuse_plume=False,
-                      updates_per_step=cfg.updates_per_step, seed=seed)  # fmt: skip
-    trainer = Trainer(copy.deepcopy(actor), env, ddpg, run, algorithm)
+                      updates_per_step=cfg.updates_per_step, seed=seed, algorithm=algorithm)  # fmt: skip
+    trainer = Trainer(copy.deepcopy(actor), env, ddpg, run)
     while trainer.episode < cfg.episodes:
         trainer.run_episodes()
-    return trainer.actors[0].eval()
+    return trainer.actors()[0].eval()
 
 
 def cem(clone: MCOTSK, test: SearchConfig, cfg: MemoryConfig, seed: int) -> tuple[MCOTSK, list[dict]]:

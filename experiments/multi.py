@@ -112,13 +112,15 @@ def run_unit(out: str, cfg: MultiConfig, ddpg: DDPGConfig, n: int, k: int, seed:
         if method in cfg.methods:
             actor = clone if start == "bc" else initial_actor(None)
             train = TrainConfig(episodes=cfg.episodes, snapshot_every=cfg.episodes, sharing=sharing,
-                                worlds=cfg.worlds, updates_per_step=cfg.updates_per_step, seed=seed)  # fmt: skip
-            trainer = Trainer(actor, train_env, ddpg, train, algorithm)
+                                worlds=cfg.worlds, updates_per_step=cfg.updates_per_step, seed=seed,
+                                algorithm=algorithm)  # fmt: skip
+            trainer = Trainer(actor, train_env, ddpg, train)
             while trainer.episode < cfg.episodes:
                 trainer.run_episodes()
-            for i, trained in enumerate(trainer.actors):
+            actors = trainer.actors()
+            for i, trained in enumerate(actors):
                 trained.save(folder / "actors" / f"{method_file(method)}_{i}.pt")
-            policies[method] = ActorController(trainer.actors if len(trainer.actors) > 1 else trainer.actors[0])
+            policies[method] = ActorController(actors if len(actors) > 1 else actors[0])
     columns = odour_columns(test_env)
     everything = {**policies, **{masked(m): OdourBlind(c, columns) for m, c in policies.items()}}
     results, raw = evaluate(everything, test_env, cfg.test_trials, seed * cfg.test_trials, progress=False)

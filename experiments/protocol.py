@@ -13,7 +13,7 @@ import numpy as np
 from experiments.settings import Tree, apply, field_names, parse_set
 from experiments.units import BACKENDS, RUNS_PER_PROCESS
 from experiments.variants import VARIANTS
-from mcofis.config import DDPGConfig, MCOTSKConfig, SupervisedConfig, TrainConfig
+from mcofis.config import LEARNERS, DDPGConfig, MCOTSKConfig, SupervisedConfig, TrainConfig, learner_section
 from odor_marl.checks import check_choice, check_int, coerce_numbers
 from odor_marl.config import make_config
 from odor_marl.seeds import BENCHMARK_FIRST, CALIBRATION_FIRST, VALIDATION_FIRST, check_test_trials
@@ -84,11 +84,15 @@ class AblationConfig:
 
 
 def train_tree(args: Namespace) -> Tree:
-    """``odor-marl train``'s settings: the env preset, DDPG and the loop, then the flags and ``--set``."""
+    """``odor-marl train``'s settings: the env preset, the learner's (``--algorithm``; its section named by
+    ``learner_section``) and the loop's, then the flags and ``--set``."""
     shorthands = {"episodes": args.episodes, "sharing": args.sharing, "rho": args.rho, "train.seed": args.seed,
-                  "reuse_plume": False if args.fresh_plume else None}  # fmt: skip
+                  "reuse_plume": False if args.fresh_plume else None, "train.algorithm": args.algorithm}  # fmt: skip
     overrides = {k: v for k, v in shorthands.items() if v is not None} | parse_set(args.set)
-    return apply({"search": make_config(args.config), "ddpg": DDPGConfig(), "train": TrainConfig()}, overrides)
+    algorithm = overrides.get("train.algorithm", overrides.get("algorithm", TrainConfig.algorithm))
+    section = learner_section(algorithm)  # refuses an unknown learner
+    tree = {"search": make_config(args.config), section: LEARNERS[algorithm][0](), "train": TrainConfig()}
+    return apply(tree, overrides)
 
 
 def bc_tree(args: Namespace) -> tuple[Tree, np.ndarray, np.ndarray]:

@@ -115,7 +115,7 @@ def observations(table: dict, pooled: dict, success: dict, first_rl: str) -> lis
 def summarise(per_seed: dict[int, dict], tree: Tree, arms: dict[str, str], stacked: bool | None = None
               ) -> tuple[dict, str]:  # fmt: skip
     """Summary data and the Markdown report; ``arms`` maps report labels to evaluated model names; ``stacked``:
-    whether the RL runs were trained stacked (``RunsTrainer``) or each alone, for the report's first line."""
+    whether the RL runs were trained stacked (S runs in one ``Trainer``) or each alone, for the report's first line."""
     seeds = sorted(per_seed)
     t = tree["train"]
     metrics = {s: per_seed[s]["metrics"] for s in seeds}

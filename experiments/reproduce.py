@@ -93,9 +93,9 @@ ARMS = ("supervised_rl", "rl_only")  # supervised + RL (from the clone) and RL o
 def run_seeds(out: Path, seeds: Sequence[int], tree: Tree, log: Callable[[str], None] = print,
               stacked: bool = False) -> dict[int, dict]:  # fmt: skip
     """All stages for ``seeds``, in this process, into ``out/seed_<s>/``: per seed its teacher data and clone;
-    then the reinforced runs, two per seed, trained together in one ``RunsTrainer`` when ``stacked`` (else one
-    after another, each its lone ``Trainer`` bit for bit); then per seed the Monte Carlo test. Returns per
-    seed the metrics of every evaluated model and their per-trial successes (``outcomes``)."""
+    then the reinforced runs, two per seed, trained together in one ``Trainer`` when ``stacked`` (else one
+    after another, each a ``Trainer`` of one run, the authors' lone loop bit for bit); then per seed the Monte
+    Carlo test. Returns per seed the metrics of every evaluated model and their per-trial successes (``outcomes``)."""
     train_env, test_env = envs(tree)
     seeded = {}
     for seed in seeds:
@@ -220,7 +220,7 @@ def reproduce(out: str | Path, seeds: int = 1, tree: Tree | None = None, log: Ca
     """The protocol for seeds 0, ..., seeds - 1 into ``out``; returns the path of ``report.md``.
 
     Seeds go in groups of ``runs_per_process // 2`` (two training runs each), a group's runs stacked in one
-    ``RunsTrainer``; ``runs_per_process=1`` trains every run alone, as a lone ``Trainer`` (the two give
+    ``Trainer``; ``runs_per_process=1`` trains every run alone, as a ``Trainer`` of one run (the two give
     different numbers: stacked networks round differently, and a stacked run is the same in any group). The
     groups run in turn, or as units on Ray (``backend="ray"``: this machine, or the cluster at ``address``),
     with the same results and the same cache either way."""

@@ -5,7 +5,7 @@
 every batch of episodes (so Ctrl-C loses at most the batch in progress and ``--resume`` continues
 exactly), actor snapshots (written before the checkpoint that counts them), the reward curve and
 learning diagnostics as CSV and a Figure-4-like PNG, optional TensorBoard scalars. ``run_trainings``:
-several such runs, differing in seed and initial actor, trained in one process (``RunsTrainer``)."""
+several such runs, differing in seed and initial actor, trained in one process (``Trainer``)."""
 
 from __future__ import annotations
 
@@ -22,7 +22,7 @@ from tqdm.auto import tqdm
 from experiments.figures import plot_losses, plot_rewards
 from mcofis.config import DDPGConfig, MCOTSKConfig, TrainConfig
 from mcofis.model import MCOTSK, save_actor
-from mcofis.trainer import RunsTrainer
+from mcofis.trainer import Trainer
 from odor_marl import numerics
 from odor_marl.config import SearchConfig
 from odor_marl.io import atomic_path, load_tensors, save_tensors, write_json
@@ -79,18 +79,18 @@ class Run:
 
 def run_training(out: str | Path, search: SearchConfig, actor_path: str | Path | None, ddpg: DDPGConfig,
                  train: TrainConfig, resume: bool = False, tensorboard: bool = False,
-                 resolved: dict | None = None, overwrite: bool = False) -> RunsTrainer:  # fmt: skip
+                 resolved: dict | None = None, overwrite: bool = False) -> Trainer:  # fmt: skip
     """Train into ``out``; ``resolved`` is the config tree written to ``config.json`` and checked on resume
     (where only ``train.episodes`` may grow: the run is extended). A folder that already holds a run is
     refused unless ``resume`` or ``overwrite`` (which deletes the old run's files first). One run of
-    ``run_trainings``: its ``Trainer`` bit for bit."""
+    ``run_trainings``."""
     return run_trainings([Run(Path(out), actor_path, train, resolved)], search, ddpg, resume, tensorboard, overwrite)
 
 
 def run_trainings(runs: list[Run], search: SearchConfig, ddpg: DDPGConfig, resume: bool = False,
                   tensorboard: bool = False, overwrite: bool = False,
-                  vectorised: bool | None = None) -> RunsTrainer:  # fmt: skip
-    """Train runs that differ in their seed and initial actor in one process (``RunsTrainer``; ``vectorised``
+                  vectorised: bool | None = None) -> Trainer:  # fmt: skip
+    """Train runs that differ in their seed and initial actor in one process (``Trainer``; ``vectorised``
     as there), each into its folder as ``run_training`` does; they resume together."""
     resolveds = []
     for run in runs:
@@ -100,7 +100,7 @@ def run_trainings(runs: list[Run], search: SearchConfig, ddpg: DDPGConfig, resum
     for run in runs:
         torch.manual_seed(run.train.seed)  # the initial actor of an RL-only run
         actors.append(initial_actor(run.actor))
-    trainer = RunsTrainer(actors, search, ddpg, [run.train for run in runs], vectorised)
+    trainer = Trainer(actors, search, ddpg, [run.train for run in runs], vectorised)
     if resume:
         states = [_checkpoint(run.out, resolved, run.train) for run, resolved in zip(runs, resolveds, strict=True)]
         trainer.load_run_state_dicts(states)
@@ -192,7 +192,7 @@ def checkpoint_episode(out: str | Path) -> int | None:
 
 
 def load_history(out: str | Path) -> dict | None:
-    """The training history (``Trainer.history``) in the checkpoint of the run in ``out``, or None if there
+    """The training history (``Trainer.histories[run]``) in the checkpoint of the run in ``out``, or None if there
     is no readable checkpoint of this format."""
     try:
         return load_tensors(Path(out) / "checkpoint.pt", CHECKPOINT_FILE, CHECKPOINT_VERSION)["trainer"]["history"]
@@ -215,7 +215,7 @@ def differences(saved: dict, now: dict, ignore: set[str] = frozenset(), prefix: 
     return out
 
 
-def _save_snapshots(trainer: RunsTrainer, run: int, out: Path, episode: int) -> None:
+def _save_snapshots(trainer: Trainer, run: int, out: Path, episode: int) -> None:
     """Run ``run``'s actors of ``episode`` (files drawn without random numbers, so resumed runs stay exact)."""
     states = trainer.snapshots[run][episode]
     for i, state in enumerate(states):

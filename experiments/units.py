@@ -16,8 +16,8 @@ from typing import Any
 from tqdm.auto import tqdm
 
 BACKENDS = ("sequential", "ray")
-#: Training runs stacked in one process by default (``mcofis.trainer.RunsTrainer``): five seeds' two arms of a
-#: reproduction. 1 trains every run alone (a lone ``Trainer``).
+#: Training runs stacked in one process by default (``mcofis.trainer.Trainer``): five seeds' two arms of a
+#: reproduction. 1 trains every run alone (a ``Trainer`` of one run).
 RUNS_PER_PROCESS = 10
 
 

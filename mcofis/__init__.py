@@ -9,7 +9,7 @@ from odor_marl.lazy import lazy_names  # isort: skip
 
 #: Each public name and the module that holds it.
 _HOMES = {"DDPG": "algorithms.ddpg", "DDPGConfig": "config", "ActorController": "controller", "MCOTSK": "model",
-          "MCOTSKConfig": "config", "RunsTrainer": "trainer", "SupervisedConfig": "config", "TrainConfig": "config",
+          "MCOTSKConfig": "config", "LEARNERS": "config", "SupervisedConfig": "config", "TrainConfig": "config",
           "Trainer": "trainer", "train": "trainer", "train_supervised": "supervised"}  # fmt: skip
 __all__ = sorted(_HOMES)
 

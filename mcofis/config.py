@@ -117,11 +117,27 @@ class DDPGConfig:
 
 SHARING = ("shared", "per_agent")
 
+#: The trainer's learners: name -> (config class, factory ``"module:function"``), the factory
+#: ``make_learner(actors, search, config, runs, vectorised)`` returning a ``mcofis.algorithms.learner.Learner``
+#: of len(runs) runs. Named here, free of torch, so a command line checks a name before loading any learner.
+LEARNERS: dict[str, tuple[type, str]] = {
+    "ddpg": (DDPGConfig, "mcofis.algorithms.ddpg:make_learner"),
+    "maddpg": (DDPGConfig, "mcofis.algorithms.maddpg:make_learner"),
+}
+
+
+def learner_section(algorithm: str) -> str:
+    """The config-tree section of ``algorithm``'s settings, named after its config class (``DDPGConfig``:
+    ``"ddpg"``, as in ``--set ddpg.rho=0.99``)."""
+    check_choice("algorithm", algorithm, tuple(LEARNERS))
+    return LEARNERS[algorithm][0].__name__.removesuffix("Config").lower()
+
 
 @dataclass(frozen=True)
 class TrainConfig:
     """The loop: ``episodes`` in all, an actor snapshot every ``snapshot_every`` and at the end, ``worlds``
-    episodes at once, ``updates_per_step`` learning steps per learner after every robot step."""
+    episodes at once, ``updates_per_step`` learning steps per learner after every robot step, by the learner
+    ``algorithm`` (``LEARNERS``; the paper's is ``"ddpg"``)."""
 
     episodes: int = 360
     snapshot_every: int = 20
@@ -130,9 +146,11 @@ class TrainConfig:
     worlds: int = 1
     updates_per_step: int = 1
     seed: int = 0
+    algorithm: str = "ddpg"
 
     def __post_init__(self) -> None:
         coerce_numbers(self)
+        check_choice("algorithm", self.algorithm, tuple(LEARNERS))
         check_int("episodes", self.episodes, 1, 10**7)
         check_int("snapshot_every", self.snapshot_every, 1, 10**7)
         check_choice("sharing", self.sharing, SHARING)
@@ -144,4 +162,4 @@ class TrainConfig:
                 raise ValueError(f"{name} = {getattr(self, name)} must be a multiple of worlds = {self.worlds}")
 
 
-__all__ = ["SHARING", "DDPGConfig", "MCOTSKConfig", "SupervisedConfig", "TrainConfig"]
+__all__ = ["LEARNERS", "SHARING", "learner_section", "DDPGConfig", "MCOTSKConfig", "SupervisedConfig", "TrainConfig"]

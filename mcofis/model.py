@@ -25,6 +25,7 @@ from pathlib import Path
 
 import numpy as np
 import torch
+import torch.nn.functional as F
 from torch import nn
 
 from mcofis.config import MCOTSKConfig
@@ -32,6 +33,54 @@ from odor_marl.io import load_tensors, save_tensors
 
 #: What actor files are tagged with, and their format version.
 ACTOR_FILE, ACTOR_VERSION = "odor-marl MCOTSK actor", 1
+
+
+def log_memberships(z: torch.Tensor, centres: torch.Tensor, widths: torch.Tensor) -> torch.Tensor:
+    """Eq. 1 in the log domain: log mu_{n,m} (..., N, M) of standardised inputs z (..., M); centres and widths
+    (N, M), or (S, 1, N, M) for S stacked actors."""
+    return -((z[..., None, :] - centres) ** 2) / (2 * widths**2)
+
+
+def firing_levels(logm: torch.Tensor, config: MCOTSKConfig, drop_u: torch.Tensor | None = None) -> torch.Tensor:
+    """Eqs. 2-3: normalised firing levels theta3 (..., N) of log memberships (..., N, M); DropRule drops rule n of
+    a sample where ``drop_u`` (..., N), uniform on [0, 1), is below ``drop_rule``, never every rule of a sample."""
+    log_fire = logm.sum(-1) if config.firing == "product" else logm.mean(-1)  # Eq. 2 (HTSK: the mean)
+    if drop_u is not None and config.drop_rule > 0:
+        keep = drop_u >= config.drop_rule
+        keep = keep | ~keep.any(-1, keepdim=True)
+        log_fire = log_fire.masked_fill(~keep, float("-inf"))
+    return torch.softmax(log_fire, dim=-1)  # Eq. 3
+
+
+def mcotsk_pass(p: dict[str, torch.Tensor], x: torch.Tensor, config: MCOTSKConfig,
+                drop_u: torch.Tensor | None = None, stacked: bool = False) -> torch.Tensor:  # fmt: skip
+    """Eqs. 1-5 and Tanh: raw inputs x (..., M) -> actions (..., P) in [-1, 1], for the parameters and buffers
+    ``p`` of one MCOTSK (by their module names), or with ``stacked`` of S actors at once: each tensor of ``p``
+    (S, ...) and x (S, ..., M) -> (S, ..., P), the matrix products batched. DropRule where ``drop_u`` (..., N)
+    is given. The one statement of the actor's arithmetic: ``MCOTSK.forward`` and the stacked learners call it."""
+    lead = x.shape[:-1]
+    if stacked:  # (S, B, M), and every parameter gets a broadcast dimension for the samples
+        x = x.reshape(len(x), -1, x.shape[-1])
+        p = {k: v[:, None] for k, v in p.items()}
+        if drop_u is not None:
+            drop_u = drop_u.reshape(*x.shape[:2], -1)
+    z = (x - p["input_mean"]) / p["input_std"]
+    theta3 = firing_levels(log_memberships(z, p["centres"], p["widths"]), config, drop_u)
+    if config.layer_norm and stacked:  # unfused: per-actor weights (S, 1, N) do not fit the fused kernel
+        theta3 = F.layer_norm(theta3, theta3.shape[-1:]) * p["norm.weight"] + p["norm.bias"]
+    elif config.layer_norm:  # fused, as nn.LayerNorm (its backward rounds differently from the unfused one)
+        theta3 = F.layer_norm(theta3, theta3.shape[-1:], p["norm.weight"], p["norm.bias"])
+    if config.relu:
+        theta3 = torch.relu(theta3)
+    z1 = torch.cat([torch.ones_like(z[..., :1]), z], dim=-1)  # (1, x_1, ..., x_M)
+    consequent = p["consequent"][:, 0] if stacked else p["consequent"]  # no broadcast dimension in products
+    if config.consequent == "mcotsk":
+        y = z1 @ consequent.mT  # (..., N): y_n (Eq. 4)
+        out = (theta3 * y) @ (p["omega"][:, 0] if stacked else p["omega"]).mT  # (..., P) (Eq. 5)
+    else:
+        y = torch.einsum("sbm,snpm->sbnp" if stacked else "...m,npm->...np", z1, consequent)
+        out = (theta3[..., None] * y).sum(-2)
+    return torch.tanh(out).reshape(*lead, -1)
 
 
 class MCOTSK(nn.Module):
@@ -63,36 +112,23 @@ class MCOTSK(nn.Module):
 
     def log_memberships(self, z: torch.Tensor) -> torch.Tensor:
         """Eq. 1 in the log domain: (..., N, M) log mu_{n,m} of standardised inputs z (..., M)."""
-        return -((z[..., None, :] - self.centres) ** 2) / (2 * self.widths**2)
+        return log_memberships(z, self.centres, self.widths)
 
     def firing(self, z: torch.Tensor, drop_u: torch.Tensor | None = None) -> torch.Tensor:
-        """Eqs. 2-3: normalised firing levels theta3 (..., N), plus DropRule in training: rule n of a sample
-        is dropped where ``drop_u`` (..., N), uniform on [0, 1), is below ``drop_rule`` (drawn from torch's
-        global generator when not given)."""
-        logm = self.log_memberships(z)
-        log_fire = logm.sum(-1) if self.config.firing == "product" else logm.mean(-1)
-        if self.training and self.config.drop_rule > 0:
-            keep = (torch.rand_like(log_fire) if drop_u is None else drop_u) >= self.config.drop_rule
-            keep = keep | ~keep.any(-1, keepdim=True)  # never drop every rule of a sample
-            log_fire = log_fire.masked_fill(~keep, float("-inf"))
-        return torch.softmax(log_fire, dim=-1)
+        """Eqs. 2-3 (``firing_levels``) of standardised inputs z (..., M) -> theta3 (..., N); in training with
+        DropRule (``drop_u`` drawn from torch's global generator when not given)."""
+        if self.training and self.config.drop_rule > 0 and drop_u is None:
+            drop_u = torch.rand(*z.shape[:-1], self.config.n_rules)
+        return firing_levels(self.log_memberships(z), self.config, drop_u if self.training else None)
 
     def forward(self, x: torch.Tensor, drop_u: torch.Tensor | None = None) -> torch.Tensor:
-        """Raw inputs (..., M) -> actions (..., P) in [-1, 1]; ``drop_u``: see ``firing``."""
-        z = self.standardise(x)
-        theta3 = self.firing(z, drop_u)
-        if self.norm is not None:
-            theta3 = self.norm(theta3)
-        if self.config.relu:
-            theta3 = torch.relu(theta3)
-        z1 = torch.cat([torch.ones_like(z[..., :1]), z], dim=-1)  # (1, x_1, ..., x_M)
-        if self.config.consequent == "mcotsk":
-            y = z1 @ self.consequent.T  # (..., N): y_n (Eq. 4)
-            out = (theta3 * y) @ self.omega.T  # (..., P) (Eq. 5)
-        else:
-            y = torch.einsum("...m,npm->...np", z1, self.consequent)
-            out = (theta3[..., None] * y).sum(-2)
-        return torch.tanh(out)
+        """Raw inputs (..., M) -> actions (..., P) in [-1, 1]. In training, DropRule drops rule n of a sample
+        where ``drop_u`` (..., N), uniform on [0, 1), is below ``drop_rule`` (drawn from torch's global generator
+        when not given)."""
+        if self.training and self.config.drop_rule > 0 and drop_u is None:
+            drop_u = torch.rand(*x.shape[:-1], self.config.n_rules)
+        params = {**dict(self.named_parameters()), **dict(self.named_buffers())}
+        return mcotsk_pass(params, x, self.config, drop_u if self.training else None)
 
     def physical(self, x: torch.Tensor) -> torch.Tensor:
         """Actions rescaled from [-1, 1] to ``output_bounds`` (e.g. mu, alpha, beta)."""

@@ -3,8 +3,8 @@
 Two measurements, side by side in one process (medians of ``--repeats``):
 1. one learning step (``DDPG.update``, batch 32, the paper's networks) of S lone learners, one after another,
    against one ``StackedDDPG.update`` of S members;
-2. ``--episodes`` training episodes on ``paper`` from the grid initialisation: S ``Trainer`` runs in turn
-   against one ``RunsTrainer`` of S runs.
+2. ``--episodes`` training episodes on ``paper`` from the grid initialisation: S one-run ``Trainer`` runs in
+   turn against one ``Trainer`` of S runs.
 
     python scripts/bench_runs.py                 # S = 5
     python scripts/bench_runs.py --runs 10 --episodes 20
@@ -20,11 +20,10 @@ import time
 import numpy as np
 import torch
 
-from mcofis.algorithms.ddpg import DDPG
-from mcofis.algorithms.stacked import StackedDDPG
+from mcofis.algorithms.ddpg import DDPG, StackedDDPG
 from mcofis.config import DDPGConfig, TrainConfig
 from mcofis.model import MCOTSK
-from mcofis.trainer import RunsTrainer, Trainer
+from mcofis.trainer import Trainer
 from odor_marl import make_config
 
 
@@ -93,13 +92,13 @@ def main() -> None:
                 trainer.run_episodes()
 
     def runs() -> None:
-        trainer = RunsTrainer([_actor(c.seed) for c in configs], search, None, configs)
+        trainer = Trainer([_actor(c.seed) for c in configs], search, None, configs)
         while trainer.episode < args.episodes:
             trainer.run_episodes()
 
     t_lone, t_runs = _timed(trainers, args.repeats), _timed(runs, args.repeats)
-    print(f"{args.episodes} training episodes on paper, S = {s}: {s} Trainer runs in turn {t_lone:.1f} s, one "
-          f"RunsTrainer {t_runs:.1f} s: {t_runs / t_lone:.2f} of the time ({t_lone / t_runs:.1f}x)")
+    print(f"{args.episodes} training episodes on paper, S = {s}: {s} one-run Trainers in turn {t_lone:.1f} s, "
+          f"one Trainer of {s} runs {t_runs:.1f} s: {t_runs / t_lone:.2f} of the time ({t_lone / t_runs:.1f}x)")
 
 
 if __name__ == "__main__":

@@ -15,7 +15,7 @@ from odor_marl import make_config
 
 
 def main() -> None:
-    trainer = Trainer(MCOTSK.load("results/bc/actor.pt"), make_config("paper"), config=TrainConfig(episodes=60))
+    trainer = Trainer(MCOTSK.load("results/bc/actor.pt"), make_config("paper"), configs=TrainConfig(episodes=60))
     prof = cProfile.Profile()
     prof.enable()
     while trainer.episode < 60:

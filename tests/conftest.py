@@ -1,9 +1,12 @@
 """Test-wide settings and helpers: odor_marl is imported first, so the suite runs the pinned numeric code
-paths of every run (``odor_marl.numerics``); torch runs its small models on one thread (on 2 cores, two intra-op threads
-per process oversubscribe the machine as soon as anything else runs; the CLI's ``--threads`` defaults to 1
-for the same reason), and ``load_example`` imports a script of ``examples/`` for the smoke trainings."""
+paths of every run (``odor_marl.numerics``); torch runs its small models on one thread (on 2 cores, two intra-op
+threads per process oversubscribe the machine as soon as anything else runs; the CLI's ``--threads`` defaults to 1
+for the same reason); Ray uses the suite's own token; ``load_example`` imports a script of ``examples/`` for the
+smoke trainings. Tiers (markers in pyproject.toml): ``-m "not slow"`` is the development loop."""
 
 import importlib.util
+import os
+import secrets
 from pathlib import Path
 
 import odor_marl  # noqa: F401  isort: skip  (first: it pins numpy's and torch's code paths, odor_marl.numerics)
@@ -11,6 +14,9 @@ import pytest
 import torch
 
 torch.set_num_threads(1)
+# Ray (the studies' backend; tests/test_ray_cluster.py starts a cluster): one token for the suite's drivers, nodes
+# and workers, so that no test reads or writes ~/.ray/auth_token.
+os.environ.setdefault("RAY_AUTH_TOKEN", secrets.token_hex(32))
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 

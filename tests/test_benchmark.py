@@ -24,6 +24,7 @@ from odor_marl.observations import odour_columns
 from odor_marl.tasks import TASKS
 
 
+@pytest.mark.slow
 def test_a_tiled_batch_of_candidates_equals_each_candidate_run_alone():
     """C constant policies on T trials in one batch of C x T worlds over one recorded plume: bit-identical to
     C separate runs (common random numbers: the same plume, starts and Levy draws)."""
@@ -82,6 +83,7 @@ def test_surge_cast_surges_for_its_surge_steps_then_casts_to_alternate_sides():
     assert headings == [-180, -180, -90, 90, 90, -90]
 
 
+@pytest.mark.slow
 def test_mirrored_starts_fall_on_either_side_and_leave_other_tasks_unchanged():
     core = SearchCore(make_config("search_lateral_v0_test"), batch_size=400)
     core.reset(seed=0)
@@ -154,6 +156,7 @@ def test_tasks_are_valid_presets_with_disjoint_test_seeds():
             assert "position" not in train.observations
 
 
+@pytest.mark.slow
 def test_benchmark_at_toy_size_writes_its_outputs_and_resumes(tmp_path, monkeypatch):
     cfg = BenchmarkConfig(tasks=("paper", "search_lateral_v0"), **{**QUICK, "calibration_trials": 8, "test_trials": 10})
     result = benchmark(tmp_path, cfg, log=lambda _: None)

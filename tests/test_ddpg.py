@@ -13,7 +13,7 @@ import torch
 from mcofis.algorithms.ddpg import DDPG, Critic, DDPGConfig, soft_update, td_target
 from mcofis.algorithms.replay import ReplayBuffer
 from mcofis.model import MCOTSK, MCOTSKConfig
-from mcofis.trainer import RunsTrainer, TrainConfig, Trainer, train
+from mcofis.trainer import TrainConfig, Trainer, train
 from odor_marl import make_config
 
 PAPER_OBS = ("concentration", "concentration_change")
@@ -97,15 +97,15 @@ def test_resume_gives_the_same_run_as_no_interruption():
     first = Trainer(_actor(), search, ddpg, cfg)
     for _ in range(3):
         first.run_episodes()
-    saved = first.state_dict()
+    saved = first.run_state_dict()
     torch.manual_seed(12345)  # whatever happened in between
     np.random.default_rng(9).random(5)
     resumed = Trainer(_actor(), search, ddpg, cfg)
-    resumed.load_state_dict(saved)
+    resumed.load_run_state_dicts([saved])
     for _ in range(3):
         resumed.run_episodes()
-    assert resumed.history == whole.history
-    for a, b in zip(resumed.actors[0].state_dict().values(), whole.actors[0].state_dict().values(), strict=True):
+    assert resumed.histories == whole.histories
+    for a, b in zip(resumed.actors()[0].state_dict().values(), whole.actors()[0].state_dict().values(), strict=True):
         assert torch.equal(a, b)
 
 
@@ -120,6 +120,7 @@ def test_per_agent_mode_trains_one_actor_per_robot():
     assert len(shared["actors"]) == 1
 
 
+@pytest.mark.slow
 def test_ddpg_with_an_mcotsk_actor_learns_a_task_with_a_known_optimum():
     """One-step task: state s ~ U(-1, 1)^2, reward -(a - s_0)^2, terminal. The optimal action is a = s_0
     (regret 0); a random action has regret 2/3 on average."""
@@ -141,21 +142,22 @@ def test_ddpg_with_an_mcotsk_actor_learns_a_task_with_a_known_optimum():
     assert regret < 0.05, regret
 
 
+@pytest.mark.slow
 def test_train_command_interrupted_and_resumed_equals_one_run(tmp_path, monkeypatch, capsys):
     from experiments.cli import main
 
     args = ["train", "--episodes", "6", "--config", "paper"]
     assert main([*args, "--out", str(tmp_path / "whole")]) == 0
-    original = RunsTrainer.run_episodes
+    original = Trainer.run_episodes
 
     def interrupted(self):
         if self.episode == 3:
             raise KeyboardInterrupt
         return original(self)
 
-    monkeypatch.setattr(RunsTrainer, "run_episodes", interrupted)
+    monkeypatch.setattr(Trainer, "run_episodes", interrupted)
     assert main([*args, "--out", str(tmp_path / "cut")]) == 130
-    monkeypatch.setattr(RunsTrainer, "run_episodes", original)
+    monkeypatch.setattr(Trainer, "run_episodes", original)
     assert main([*args, "--out", str(tmp_path / "cut"), "--resume"]) == 0
     whole = (tmp_path / "whole" / "rewards.csv").read_text()
     assert whole == (tmp_path / "cut" / "rewards.csv").read_text() and len(whole.splitlines()) == 7

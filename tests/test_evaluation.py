@@ -156,6 +156,7 @@ def test_teacher_data_pairs_match_the_teacher(tmp_path):
     assert np.allclose(direct["params"][:, 1], 1.0)  # surge-and-cast steps 1 m
 
 
+@pytest.mark.slow
 def test_evaluate_command_writes_results_and_figures(tmp_path, capsys):
     from PIL import Image
 

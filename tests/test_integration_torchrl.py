@@ -7,6 +7,8 @@ import math
 import numpy as np
 import pytest
 
+pytestmark = pytest.mark.integration
+
 pytest.importorskip("torchrl")
 
 import torch  # noqa: E402
@@ -116,6 +118,7 @@ def test_reset_mask_resets_only_those_worlds():
         ("torchrl_wrapper", ["--algo", "mappo", "--frames", "1200", "--frames-per-batch", "300"]),
     ],
 )
+@pytest.mark.slow
 def test_example_smoke_training(example, argv, load_example):
     history = load_example(example).main([*argv, "--epochs", "2", "--minibatch", "200"])
     assert history and all(math.isfinite(h["loss"]) for h in history)

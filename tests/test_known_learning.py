@@ -216,6 +216,7 @@ def test_standardised_critic_input_reads_the_state_through_the_actor_standardisa
         assert torch.allclose(raw.q(raw.critics, s, a)[0], raw.critics[0](s, a))
 
 
+@pytest.mark.slow
 def test_two_step_chain_learns_q_star():
     """s0 -> s1 (r = 0, not terminal), s1 -> end (r = 1, terminal), actions irrelevant: Q*(s1, .) = 1 and
     Q*(s0, .) = gamma = 0.5; the MLP critic trained by DDPG.update on this fixed buffer gets both."""
@@ -252,7 +253,7 @@ def _trainer(**search) -> Trainer:
     ddpg = DDPGConfig(noise_std=0.0, noise_min=0.0, learning_starts=10**6)
     trainer = Trainer(actor, cfg, ddpg, TrainConfig(episodes=1, snapshot_every=1, seed=0))
     action = np.array([-1.0, 1.0, -1.0])
-    trainer.learners[0].act = lambda obs: np.broadcast_to(action, (*obs.shape[:-1], 3)).copy()
+    trainer.learner.act = lambda obs: np.broadcast_to(action, (*obs.shape[:-1], 3)).copy()
     return trainer
 
 
@@ -261,7 +262,7 @@ def test_trainer_stores_terminated_at_a_source():
     terminated = 1, every earlier one 0."""
     trainer = _trainer(start_x=(9.0, 9.0), start_y=(0.0, 0.0), start_heading=math.pi, max_steps=20)
     trainer.run_episodes()
-    buf = trainer.learners[0].buffer
+    buf = trainer.learner.members[0].buffer
     n = buf.count
     assert 2 <= n <= 4 and trainer.core.status[0, 0] == 1  # found_source
     assert buf.term[:n].tolist() == [0.0] * (n - 1) + [1.0]
@@ -273,7 +274,7 @@ def test_trainer_stores_terminated_on_leaving_the_area():
     terminated = 1."""
     trainer = _trainer(start_x=(38.0, 38.0), start_y=(0.0, 0.0), start_heading=0.0, max_steps=20)
     trainer.run_episodes()
-    buf = trainer.learners[0].buffer
+    buf = trainer.learner.members[0].buffer
     n = buf.count
     assert 2 <= n <= 5 and trainer.core.status[0, 0] == 2  # left_area
     assert buf.term[:n].tolist() == [0.0] * (n - 1) + [1.0]
@@ -285,7 +286,7 @@ def test_trainer_stores_not_terminated_at_the_step_limit():
     episode is truncated and all 5 stored transitions have terminated = 0 (they bootstrap)."""
     trainer = _trainer(start_x=(25.0, 25.0), start_y=(0.0, 0.0), start_heading=math.pi / 2, max_steps=5)
     trainer.run_episodes()
-    buf = trainer.learners[0].buffer
+    buf = trainer.learner.members[0].buffer
     assert buf.count == 5 and trainer.core.status[0, 0] == 3  # truncated
     assert buf.term[:5].tolist() == [0.0] * 5
     assert np.all(buf.r[:5] < 0)  # shaping rewards, neither 20 nor -10

@@ -3,6 +3,8 @@ the trainer on a 4-robot preset in both sharing modes."""
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 import torch
@@ -55,6 +57,7 @@ def test_critic_loss_is_the_td_error_against_the_target_networks():
     assert agent.update()["critic_loss"] == pytest.approx(expected.item(), rel=1e-5)
 
 
+@pytest.mark.slow
 def test_decentralised_actors_learn_a_two_robot_task_with_a_known_optimum():
     """One step: global state s ~ U(-1, 1)^2, robot i sees s and is rewarded -(a_i - s_i)^2 (terminal). Its
     optimum is a_i = s_i: each per-robot actor must learn its own coordinate (random actions: regret 2/3)."""
@@ -84,15 +87,15 @@ def test_the_trainer_runs_maddpg_on_four_robots_and_resumes_exactly(sharing):
         torch.manual_seed(0)
         actor = MCOTSK()
         actor.init_grid()
-        return Trainer(actor, search, ddpg, cfg, algorithm="maddpg")
+        return Trainer(actor, search, ddpg, replace(cfg, algorithm="maddpg"))
 
     whole = trainer()
     while whole.episode < 4:
         whole.run_episodes()
-    assert len(whole.actors) == (1 if sharing == "shared" else 4) and len(whole.history["critic_loss"]) > 0
+    assert len(whole.actors()) == (1 if sharing == "shared" else 4) and len(whole.histories[0]["critic_loss"]) > 0
     first = trainer()
     first.run_episodes(), first.run_episodes()
     resumed = trainer()
-    resumed.load_state_dict(first.state_dict())
+    resumed.load_run_state_dicts([first.run_state_dict()])
     resumed.run_episodes(), resumed.run_episodes()
-    assert resumed.history == whole.history
+    assert resumed.histories == whole.histories

@@ -105,6 +105,7 @@ def test_mimo_consequent_shape_and_plain_config():
         MCOTSKConfig(drop_rule=1.0)
 
 
+@pytest.mark.slow
 def test_recovers_a_known_mcotsk_from_its_data():
     torch.manual_seed(3)
     truth = _plain(n_rules=4, n_outputs=2)
@@ -158,6 +159,7 @@ def test_rule_printout_is_in_physical_units(tmp_path):
     assert plot_memberships(m, tmp_path / "mf.png").stat().st_size > 1000
 
 
+@pytest.mark.slow
 def test_behaviour_cloning_the_real_teacher():
     """BC on teacher data: validation MSE far below a constant predictor, and a Monte Carlo success rate on
     paper_test within a few points of the teacher's (same trials)."""

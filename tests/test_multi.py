@@ -21,6 +21,7 @@ TINY = {"robots": [1, 2], "sources": [1], "seeds": 1, "teacher_trials": 4, "epis
         "test_trials": 6, "methods": ["teacher", "bc", "bc + iddpg (per robot)", "bc + maddpg"]}  # fmt: skip
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("algorithm, sharing", [("ddpg", "shared"), ("ddpg", "per_agent"), ("maddpg", "per_agent")])
 def test_two_robots_learn_the_known_optimum_of_a_one_step_task(algorithm, sharing):
     """One step in the analytic (Gaussian) plume, facing upwind in a uniform wind: the shaping reward is
@@ -31,16 +32,15 @@ def test_two_robots_learn_the_known_optimum_of_a_one_step_task(algorithm, sharin
     torch.manual_seed(0)
     actor = MCOTSK()
     actor.init_grid()
-    train = TrainConfig(episodes=2400, snapshot_every=2400, worlds=32, updates_per_step=20, sharing=sharing, seed=1)
-    trainer = Trainer(actor, search, DDPGConfig(learning_starts=64, actor_lr=1e-3, critic="mlp", hidden=32), train,
-                      algorithm)  # fmt: skip
+    train = TrainConfig(episodes=2400, snapshot_every=2400, worlds=32, updates_per_step=20, sharing=sharing, seed=1,
+                        algorithm=algorithm)  # fmt: skip
+    trainer = Trainer(actor, search, DDPGConfig(learning_starts=64, actor_lr=1e-3, critic="mlp", hidden=32), train)
     while trainer.episode < train.episodes:
         trainer.run_episodes()
     obs = trainer.core.reset(seed=list(range(32)))
-    alpha = np.concatenate([lr.act(obs[:, g])[..., 1] for lr, g in zip(trainer.learners, trainer.groups, strict=True)],
-                           axis=1)  # fmt: skip
+    alpha = np.concatenate(trainer.learner.act(np.stack([obs[:, g] for g in trainer.groups]))[..., 1], axis=1)
     assert alpha.shape == (32, 2) and (alpha > 0.9).all(), alpha.min()
-    rewards = np.array(trainer.history["episode_reward"])
+    rewards = np.array(trainer.histories[0]["episode_reward"])
     assert rewards[-64:].mean() > rewards[:64].mean() + 1.0
 
 
@@ -57,6 +57,7 @@ def test_the_one_robot_one_source_cell_is_the_reproductions_world():
     assert four.n_robots == 4 and four.plume.n_sources == 3 and four.max_steps == 180
 
 
+@pytest.mark.slow
 def test_the_study_resumes_and_ray_gives_the_same_results(tmp_path):
     from experiments.multi import default_tree
 

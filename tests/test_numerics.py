@@ -43,11 +43,13 @@ def fingerprint(**env: str) -> dict:
     return json.loads(done.stdout)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("machine", OTHER_MACHINES, ids=lambda m: " ".join(f"{k}={v}" for k, v in m.items()) or "as is")
 def test_pinned_pipeline_gives_the_golden_bytes_whatever_the_machine_picks(machine):
     assert fingerprint(**machine) == GOLDEN
 
 
+@pytest.mark.slow
 def test_native_code_paths_move_the_numbers():
     native = fingerprint(**{numerics.OPT_OUT: "1"})
     if native["torch_cpu_capability"] == "DEFAULT":
@@ -55,12 +57,14 @@ def test_native_code_paths_move_the_numbers():
     assert native["clone"] != GOLDEN["clone"] and native["ddpg"] != GOLDEN["ddpg"]
 
 
+@pytest.mark.slow
 def test_pinning_sets_the_variables_and_the_opt_out_keeps_the_native_ones():
     code = "import os, odor_marl, torch; print(torch.backends.cpu.get_cpu_capability(), os.environ.get('MKL_CBWR'))"
     assert run(code).stdout.split() == ["DEFAULT", "COMPATIBLE,STRICT"]
     assert run(code, **{numerics.OPT_OUT: "1"}).stdout.split()[1] == "None"
 
 
+@pytest.mark.slow
 def test_a_library_imported_before_odor_marl_is_named_in_a_warning():
     late = run("import torch, mcofis", PYTHONWARNINGS="error::UserWarning")
     assert late.returncode != 0 and "was imported before odor_marl" in late.stderr

@@ -54,12 +54,14 @@ def test_reference_was_made_with_our_default_parameters():
     assert p["max_num_puffs"] == c.max_puffs and s["puff_molecular_amount"] == c.puff_mol_amount
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("variant", ["dt", "sqrt_dt"])
 def test_statistics_match_pompy(variant):
     failures = compare(_ours(PlumeConfig(noise_integration=variant)), _reference(variant))
     assert not failures, failures
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("variant, min_failures", [("dt", 6), ("sqrt_dt", 1)])
 def test_comparison_catches_unscaled_centre_relative_noise(variant, min_failures):
     """The classic bug: a white-noise *velocity* of std 2 m/s applied at dt = 0.2 s without the
@@ -71,6 +73,7 @@ def test_comparison_catches_unscaled_centre_relative_noise(variant, min_failures
     assert len(compare(_ours(broken), _reference(variant))) >= min_failures
 
 
+@pytest.mark.slow
 def test_comparison_catches_farrell_noise_at_the_wrong_step():
     """Farrell's update scales the noise by dt, so running it at 0.05 s instead of 0.01 s widens the
     wind's swing by sqrt(5): the wind-direction spread and the probe statistics must flag it."""

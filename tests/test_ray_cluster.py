@@ -1,7 +1,11 @@
 """The studies on a real Ray cluster: ``ray start --head`` and a second node on this machine (one CPU each), then
 the reproduction (its groups of seeds as units), the ablations (variants as units) and the multi-robot study at
-toy sizes with ``--address``: the same results as in turn. The fixture's ``ray stop --force`` ends every Ray
-process of this machine, as ``ray stop`` does."""
+toy sizes with ``--address``: the same results as in turn.
+
+The cluster is the suite's own: its nodes run ``--block`` and end with their ``ray start`` process (SIGTERM: each
+kills the processes of its node, and no other Ray of this machine), every port it listens on is a free one
+picked here, its session files go to a temporary folder, and its token is the suite's (``RAY_AUTH_TOKEN``, set
+in ``conftest.py``), so ``~/.ray`` is neither read nor written."""
 
 from __future__ import annotations
 
@@ -10,9 +14,12 @@ import shutil
 import socket
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
+
+pytestmark = [pytest.mark.integration, pytest.mark.slow]  # a two-node cluster of this machine
 
 ray = pytest.importorskip("ray")
 
@@ -29,32 +36,50 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
+def _node(cli: str, log: Path, *args: str) -> subprocess.Popen:
+    """``ray start --block ARGS`` with every listening port its own; returns once the node is up."""
+    ports = ("node-manager", "object-manager", "ray-client-server", "dashboard-agent-listen", "dashboard-agent-grpc",
+             "runtime-env-agent", "metrics-export")  # fmt: skip
+    own = [f"--{name}-port={_free_port()}" for name in ports]  # workers take theirs from Ray's range, checked free
+    with log.open("w") as out:
+        node = subprocess.Popen([cli, "start", "--block", "--num-cpus=1", "--disable-usage-stats", *own, *args],
+                                stdout=out, stderr=subprocess.STDOUT)  # fmt: skip
+    deadline = time.monotonic() + 120
+    while "Ray runtime started" not in log.read_text():
+        if node.poll() is not None or time.monotonic() > deadline:
+            node.kill()
+            raise RuntimeError(f"ray start failed:\n{log.read_text()[-3000:]}")
+        time.sleep(0.5)
+    return node
+
+
 @pytest.fixture(scope="module")
 def cluster(tmp_path_factory):
     cli = shutil.which("ray", path=str(Path(sys.executable).parent)) or shutil.which("ray")
     if cli is None:
         pytest.skip("the ray command is not installed")
     ray.shutdown()  # a driver connected to an earlier local Ray would otherwise stay on it
-    # Ray 2.61 starts clusters with token authentication: every node and the driver need one token. The default
-    # file (~/.ray/auth_token, made here if missing) is the one a driver that already ran a local Ray holds.
-    subprocess.run([cli, "get-auth-token", "--generate"], check=True, capture_output=True)
-    port = _free_port()
-    common = ["--num-cpus=1", "--disable-usage-stats"]
-    head = [cli, "start", "--head", f"--port={port}", "--include-dashboard=false",
-            f"--temp-dir={tmp_path_factory.mktemp('ray')}", *common]  # fmt: skip
-    subprocess.run(head, check=True, capture_output=True)
+    folder, port = tmp_path_factory.mktemp("ray"), _free_port()
+    nodes = [_node(cli, folder / "head.log", "--head", f"--port={port}", "--include-dashboard=false",
+                   f"--temp-dir={folder}")]  # fmt: skip
     try:
-        subprocess.run([cli, "start", f"--address=127.0.0.1:{port}", *common], check=True, capture_output=True)
+        nodes.append(_node(cli, folder / "worker.log", f"--address=127.0.0.1:{port}"))
         yield f"127.0.0.1:{port}"
     finally:
         ray.shutdown()
-        subprocess.run([cli, "stop", "--force"], capture_output=True)
+        for node in reversed(nodes):
+            node.terminate()
+            try:
+                node.wait(60)
+            except subprocess.TimeoutExpired:
+                node.kill()
 
 
 def _alive_nodes() -> int:
     return sum(node["Alive"] for node in ray.nodes())
 
 
+@pytest.mark.slow
 def test_the_reproduction_on_a_cluster_equals_the_sequential_run(cluster, tmp_path):
     """In turn: both seeds' four runs in one stack; on the cluster: each seed's two runs on a node of its own."""
     quiet = lambda *_: None  # noqa: E731
@@ -69,6 +94,7 @@ def test_the_reproduction_on_a_cluster_equals_the_sequential_run(cluster, tmp_pa
             tmp_path / "seq" / "seed_1" / arm / "actor.pt").read_bytes()
 
 
+@pytest.mark.slow
 def test_the_ablations_on_a_cluster_equal_the_sequential_run(cluster, tmp_path):
     from experiments.ablations import AblationConfig, ablations
 
@@ -81,6 +107,7 @@ def test_the_ablations_on_a_cluster_equal_the_sequential_run(cluster, tmp_path):
     assert (tmp_path / "ray" / "ablations.md").read_text() == (tmp_path / "seq" / "ablations.md").read_text()
 
 
+@pytest.mark.slow
 def test_the_multi_robot_study_on_a_cluster_equals_the_sequential_run(cluster, tmp_path):
     from experiments.multi import default_tree as multi_tree
     from experiments.multi import run_units

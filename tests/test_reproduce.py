@@ -8,7 +8,7 @@ import pytest
 
 from experiments.reproduce import default_tree, reproduce
 from experiments.settings import apply
-from mcofis.trainer import RunsTrainer
+from mcofis.trainer import Trainer
 
 TOY = apply(default_tree(), {"teacher_trials": 4, "episodes": 4, "snapshot_every": 2, "test_trials": 8,
                              "ceiling_trials": 4})
@@ -18,6 +18,7 @@ def _quiet(*_):
     pass
 
 
+@pytest.mark.slow
 def test_pipeline_writes_every_artefact_and_caches(tmp_path):
     report = reproduce(tmp_path, seeds=2, tree=TOY, log=_quiet)
     text = report.read_text()
@@ -55,26 +56,28 @@ def test_pipeline_writes_every_artefact_and_caches(tmp_path):
     assert {p: p.stat().st_mtime_ns for p in tmp_path.rglob("*.pt")} == stamp
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("runs_per_process", [1, 10])
 def test_a_killed_run_resumes_to_the_same_result(tmp_path, monkeypatch, runs_per_process):
     reproduce(tmp_path / "whole", seeds=1, tree=TOY, log=_quiet, runs_per_process=runs_per_process)
-    original = RunsTrainer.run_episodes
+    original = Trainer.run_episodes
 
     def killed(self):
         if self.episode == 2:
             raise KeyboardInterrupt
         return original(self)
 
-    monkeypatch.setattr(RunsTrainer, "run_episodes", killed)
+    monkeypatch.setattr(Trainer, "run_episodes", killed)
     with pytest.raises(KeyboardInterrupt):
         reproduce(tmp_path / "cut", seeds=1, tree=TOY, log=_quiet, runs_per_process=runs_per_process)
-    monkeypatch.setattr(RunsTrainer, "run_episodes", original)
+    monkeypatch.setattr(Trainer, "run_episodes", original)
     reproduce(tmp_path / "cut", seeds=1, tree=TOY, log=_quiet, runs_per_process=runs_per_process)
     whole = json.loads((tmp_path / "whole" / "seed_0" / "evaluation" / "metrics.json").read_text())["metrics"]
     cut = json.loads((tmp_path / "cut" / "seed_0" / "evaluation" / "metrics.json").read_text())["metrics"]
     assert whole == cut
 
 
+@pytest.mark.slow
 def test_a_stacked_seed_gives_the_same_numbers_in_any_group_and_its_own_cache(tmp_path):
     """Seeds 0 and 1 stacked together (four runs) or each with its own two arms: the same actors. Training
     them alone (runs_per_process = 1) is the lone learner's arithmetic: other numbers, and a cache of its own."""

@@ -1,4 +1,4 @@
-"""Runs as a batch dimension: ``StackedDDPG`` and ``RunsTrainer`` against lone ``DDPG`` and ``Trainer`` runs.
+"""Runs as a batch dimension: ``StackedDDPG`` and ``Trainer`` against the reference update and loop of one run.
 
 One run in a stack is its lone run bit for bit; in a stack of several, each run follows its lone run to
 1e-6 over its first 100+ learning steps, and is the same whatever its companions."""
@@ -8,11 +8,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import torch
+from oracles import ReferenceTrainer, reference_ddpg_update
 
-from mcofis.algorithms.ddpg import DDPG, DDPGConfig
-from mcofis.algorithms.stacked import StackedDDPG, stacked_critic, stacked_mcotsk
-from mcofis.model import MCOTSK, MCOTSKConfig
-from mcofis.trainer import RunsTrainer, TrainConfig, Trainer
+from mcofis.algorithms.ddpg import DDPG, DDPGConfig, StackedDDPG, critic_pass
+from mcofis.model import MCOTSK, MCOTSKConfig, mcotsk_pass
+from mcofis.trainer import TrainConfig, Trainer
 from odor_marl import make_config
 
 PAPER_OBS = ("concentration", "concentration_change")
@@ -43,12 +43,13 @@ def _learner(seed: int, config: DDPGConfig, **model) -> DDPG:
 
 
 def _lone_updates(learners: list[DDPG], active: np.ndarray) -> None:
-    """Each learner's update where active, its DropRule from torch's global generator seeded by its own seed."""
+    """Each learner's reference update where active, its DropRule from torch's global generator seeded by its
+    own seed."""
     for row in active:
         for k, learner in enumerate(learners):
             if row[k]:
                 torch.set_rng_state(learner._torch_rng)
-                learner.update()
+                reference_ddpg_update(learner)
                 learner._torch_rng = torch.get_rng_state()
 
 
@@ -98,6 +99,7 @@ def test_each_member_of_a_stack_follows_its_lone_learner_for_100_updates(name):
         assert not _states_equal(a, b)  # not bit for bit: vectorised
 
 
+@pytest.mark.slow
 def test_a_member_learns_the_same_whatever_its_companions():
     _, three = _run([0, 1, 2], DDPGConfig(), 150)
     _, two = _run([5, 0], DDPGConfig(), 150)
@@ -115,8 +117,8 @@ def test_stacked_networks_compute_the_modules(model):
     params = [{**dict(a.named_parameters()), **dict(a.named_buffers())} for a in actors]
     stacked = {k: torch.stack([p[k] for p in params]) for k in params[0]}
     with torch.no_grad():
-        out = stacked_mcotsk(stacked, x, actors[0].config)
-        dropped = stacked_mcotsk(stacked, x, actors[0].config, u)
+        out = mcotsk_pass(stacked, x, actors[0].config, stacked=True)
+        dropped = mcotsk_pass(stacked, x, actors[0].config, u, stacked=True)
         for k, actor in enumerate(actors):
             torch.testing.assert_close(out[k], actor(x[k]), rtol=0, atol=1e-6)
             actor.train()
@@ -128,7 +130,7 @@ def test_stacked_networks_compute_the_modules(model):
              for k, _ in group[0].critics[0].named_parameters()}  # fmt: skip
         s, a = x[:, :, 0], torch.rand(3, 7, 3)
         with torch.no_grad():
-            q = stacked_critic(p, s, a, kind)
+            q = critic_pass(p, s, a, kind, stacked=True)
             for k, g in enumerate(group):
                 torch.testing.assert_close(q[k], g.critics[0](s[k], a[k]), rtol=0, atol=1e-6)
 
@@ -140,16 +142,16 @@ def _episodes(trainer, count: int):
     return trainer
 
 
-def _trainers(seeds, search, ddpg, calls: int, **train) -> tuple[list[dict], RunsTrainer]:
-    """The states of lone trainers of ``seeds``, each run ``calls`` times in turn (a Trainer's DropRule draws
-    from torch's global generator, part of its state), then a RunsTrainer of them all, run as often."""
+def _trainers(seeds, search, ddpg, calls: int, **train) -> tuple[list[dict], Trainer]:
+    """The states of reference trainers of ``seeds``, each run ``calls`` times in turn (their DropRule draws
+    from torch's global generator, part of their state), then a Trainer of them all, run as often."""
     configs = [TrainConfig(seed=s, **train) for s in seeds]
-    lone = [_episodes(Trainer(_actor(c.seed), search, ddpg, c), calls).state_dict() for c in configs]
-    return lone, _episodes(RunsTrainer([_actor(c.seed) for c in configs], search, ddpg, configs), calls)
+    lone = [_episodes(ReferenceTrainer(_actor(c.seed), search, ddpg, c), calls).state_dict() for c in configs]
+    return lone, _episodes(Trainer([_actor(c.seed) for c in configs], search, ddpg, configs), calls)
 
 
 @pytest.mark.parametrize("case", ["paper", "per_agent"])
-def test_one_run_of_the_runs_trainer_is_its_trainer_bit_for_bit(case):
+def test_one_run_of_the_trainer_is_the_reference_loop_bit_for_bit(case):
     if case == "paper":
         search, ddpg, train = make_config("paper", max_steps=20), DDPGConfig(learning_starts=32), {"worlds": 2}
     else:
@@ -160,7 +162,7 @@ def test_one_run_of_the_runs_trainer_is_its_trainer_bit_for_bit(case):
     assert _states_equal(lone, runs.run_state_dict(0))
 
 
-def test_each_run_of_the_runs_trainer_follows_its_trainer():
+def test_each_run_of_a_trainer_of_three_follows_its_reference_loop():
     """Three seeds in one process: episodes of different lengths (runs wait for the longest), 100+ learning
     steps each, every run within 1e-6 of its lone run."""
     search, ddpg = make_config("paper", max_steps=40), DDPGConfig(learning_starts=32)
@@ -181,8 +183,8 @@ def test_runs_resume_exactly_and_only_together():
     search, ddpg = make_config("paper", max_steps=15), DDPGConfig(learning_starts=32)
     configs = [TrainConfig(seed=s, episodes=4) for s in (1, 2)]
 
-    def runs() -> RunsTrainer:
-        return RunsTrainer([_actor(c.seed) for c in configs], search, ddpg, configs)
+    def runs() -> Trainer:
+        return Trainer([_actor(c.seed) for c in configs], search, ddpg, configs)
 
     whole, first = _episodes(runs(), 4), _episodes(runs(), 2)
     saved = [first.run_state_dict(k) for k in range(2)]
@@ -199,5 +201,5 @@ def test_runs_resume_exactly_and_only_together():
 def test_runs_trained_together_differ_in_their_seed_only():
     search = make_config("paper", max_steps=15)
     with pytest.raises(ValueError, match="seed only"):
-        RunsTrainer([_actor(0), _actor(1)], search, None, [TrainConfig(seed=0), TrainConfig(seed=1, worlds=2,
+        Trainer([_actor(0), _actor(1)], search, None, [TrainConfig(seed=0), TrainConfig(seed=1, worlds=2,
                                                                                              episodes=2)])  # fmt: skip

@@ -60,6 +60,7 @@ def test_odour_blind_masks_the_readings_and_nothing_else():
                                                                    record=True).trajectory)  # fmt: skip
 
 
+@pytest.mark.slow
 def test_sensitivity_map_small(tmp_path):
     from experiments.sensitivity import SensitivityConfig, sensitivity
 
@@ -72,6 +73,7 @@ def test_sensitivity_map_small(tmp_path):
     assert (tmp_path / "fig_sensitivity.png").stat().st_size > 1000
 
 
+@pytest.mark.slow
 def test_ablations_small(tmp_path):
     from experiments.ablations import AblationConfig, ablations, folder_name
 
@@ -86,6 +88,7 @@ def test_ablations_small(tmp_path):
     assert "| rho 0.99 (authors) |" in (tmp_path / "ablations.md").read_text()
 
 
+@pytest.mark.slow
 def test_ceiling_small(tmp_path):
     from experiments.ceiling import CeilingConfig, ceiling
 

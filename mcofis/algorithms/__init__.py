@@ -3,7 +3,7 @@ names load their modules on first use, as ``mcofis``'s do)."""
 
 from odor_marl.lazy import lazy_names
 
-_HOMES = {"DDPG": "ddpg", "DDPGConfig": "ddpg", "Learner": "learner", "StackedDDPG": "stacked"}
+_HOMES = {"DDPG": "ddpg", "DDPGConfig": "ddpg", "Learner": "learner", "StackedDDPG": "ddpg"}
 __all__ = sorted(_HOMES)
 
 

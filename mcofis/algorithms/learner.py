@@ -1,17 +1,24 @@
 """The seam between the trainer and a learning algorithm.
 
-A ``Learner`` owns the actor(s) of some robots and everything it needs to improve them (critics,
-targets, optimisers, replay, exploration). The trainer (``mcofis.trainer``) rolls out B worlds x N
-robots, asks each learner for the actions of its robots, shows it every step and lets it update:
+A ``Learner`` trains the actors of S >= 1 runs at once. Each run's robots fall in G groups (``groups``: robot
+indices, one actor per group); a run's group is a *member*, numbered run-major (run k's members are
+k * G, ..., k * G + G - 1), and everything a member owns (actor, critics, replay, random streams, counters) is
+its own. The trainer (``mcofis.trainer``) rolls out every run's B worlds x N robots on one batched core and, per
+robot step and per batch of episodes:
 
-    clean = learner.act(obs[:, robots])            # (B, n, A) in [-1, 1], no exploration
-    noisy = learner.explore(clean)                 # what the robots do while training
+    clean = learner.act(obs)                         # (M, B, n, D) -> (M, B, n, A) in [-1, 1], no exploration
+    noisy = learner.explore(k, clean[k])             # what member k's robots do while training
     ... env step ...
-    learner.observe(step, robots)                  # the whole ``odor_marl.rollout.Step``; pick what it needs
-    stats = learner.update()                       # zero or one gradient step; {} until it learns
+    learner.observe(k, step, robots)                 # run k // G's worlds of the ``odor_marl.rollout.Step``
+    stats = learner.update(active)                   # (M,) bool -> per member {name: value} or {} (``STEP_STATS``)
+    ...
+    stats = learner.end_episodes(active)             # after a batch of episodes (``EPISODE_STATS``); an on-policy
+                                                     # learner (PPO) or a search (ES) learns here
 
-DDPG (``mcofis.algorithms.ddpg``) is the first implementation; a centralised critic would read
-``step.state`` and the joint actions from the same ``observe`` call.
+``distribution(k, obs)`` is member k's exploration policy as a ``torch.distributions.Distribution`` (what PPO's
+ratio, a score of the policy's own actions or DAgger's mixture read). A learner made for one run only wraps its
+lone algorithm in ``OneRun``. The registry ``mcofis.config.LEARNERS`` names each learner's config and factory
+(``make_learner(actors, search, config, runs, vectorised)``): a new learner is its module and its entry there.
 """
 
 from __future__ import annotations
@@ -19,6 +26,7 @@ from __future__ import annotations
 from typing import Protocol
 
 import numpy as np
+import torch
 from torch import nn
 
 from odor_marl.rollout import Step
@@ -43,23 +51,81 @@ class Resumable:
 
 
 class Learner(Protocol):
-    @property
-    def actors(self) -> list[nn.Module]:
-        """The actor(s) this learner trains (what snapshots save)."""
+    #: Robot indices of each group (one actor each), the same in every run.
+    groups: list[np.ndarray]
+    #: Names of the statistics ``update`` and ``end_episodes`` report, in the order the history keeps them.
+    STEP_STATS: tuple[str, ...]
+    EPISODE_STATS: tuple[str, ...]
+    #: Whether ``observe`` reads the global state (``Step.state``).
+    needs_state: bool
+
+    def actors(self, run: int) -> list[nn.Module]:
+        """Run ``run``'s actors, one per group (what snapshots save)."""
 
     def act(self, obs: np.ndarray) -> np.ndarray:
-        """Deterministic actions (..., A) in [-1, 1] for observations (..., D) of this learner's robots."""
+        """Deterministic actions (M, ..., A) in [-1, 1] for every member's observations (M, ..., D)."""
 
-    def explore(self, actions: np.ndarray) -> np.ndarray:
-        """Exploratory version of ``actions`` (same shape), as the robots take them in training."""
+    def explore(self, member: int, actions: np.ndarray) -> np.ndarray:
+        """Member ``member``'s exploratory version of its ``actions`` (same shape), as its robots act in training."""
 
-    def observe(self, step: Step, robots: np.ndarray) -> None:
-        """Store what ``step`` holds for the robots with indices ``robots``."""
+    def distribution(self, member: int, obs: torch.Tensor) -> torch.distributions.Distribution:
+        """Member ``member``'s exploration policy for observations (..., D): a distribution of actions (..., A)."""
 
-    def update(self) -> dict[str, float]:
-        """One learning step if there is enough data: losses and estimates by name, else {}."""
+    def observe(self, member: int, step: Step, robots: np.ndarray) -> None:
+        """Store what ``step`` (its run's worlds) holds for the robots with indices ``robots``."""
 
-    def state_dict(self) -> dict:
-        """Everything to resume exactly: networks, optimisers, replay, random state, counters."""
+    def update(self, active: np.ndarray) -> list[dict[str, float]]:
+        """One learning step of every member where ``active`` (M,) holds and it has enough data: per member its
+        statistics (``STEP_STATS``) or {}."""
 
-    def load_state_dict(self, state: dict) -> None: ...
+    def end_episodes(self, active: np.ndarray) -> list[dict[str, float]]:
+        """After each batch of episodes: per member where ``active`` its statistics (``EPISODE_STATS``)."""
+
+    def run_state_dict(self, run: int) -> dict:
+        """Everything of run ``run`` to resume exactly: ``{"learners": [per member], "torch_rng": ...}``."""
+
+    def load_run_state_dict(self, run: int, state: dict) -> None: ...
+
+
+class OneRun:
+    """A ``Learner`` of one run from a lone algorithm that owns all N robots as one group (``act`` on (B, N, D),
+    ``explore``, ``observe(step, robots)``, ``update()``, ``state_dict``, a ``noise_std``): MADDPG's centralised
+    critic. Its DropRule draws from torch's global generator (seeded by the trainer), part of the run's state."""
+
+    STEP_STATS, EPISODE_STATS = ("critic_loss", "q"), ("noise_std",)
+
+    def __init__(self, algorithm, n_robots: int, seed: int) -> None:
+        self.algorithm, self.groups = algorithm, [np.arange(n_robots)]
+        self.needs_state = getattr(algorithm, "needs_state", False)
+        torch.manual_seed(seed)
+
+    def actors(self, run: int) -> list[nn.Module]:
+        return self.algorithm.actors
+
+    def act(self, obs: np.ndarray) -> np.ndarray:
+        return self.algorithm.act(obs[0])[None]
+
+    def explore(self, member: int, actions: np.ndarray) -> np.ndarray:
+        return self.algorithm.explore(actions)
+
+    def distribution(self, member: int, obs: torch.Tensor) -> torch.distributions.Distribution:
+        with torch.no_grad():
+            mean = torch.from_numpy(self.algorithm.act(obs.numpy()))
+        return torch.distributions.Normal(mean, self.algorithm.noise_std)
+
+    def observe(self, member: int, step: Step, robots: np.ndarray) -> None:
+        self.algorithm.observe(step, robots)
+
+    def update(self, active: np.ndarray) -> list[dict[str, float]]:
+        return [self.algorithm.update() if active[0] else {}]
+
+    def end_episodes(self, active: np.ndarray) -> list[dict[str, float]]:
+        return [{"noise_std": self.algorithm.noise_std}]
+
+    def run_state_dict(self, run: int) -> dict:
+        return {"learners": [self.algorithm.state_dict()], "torch_rng": torch.get_rng_state()}
+
+    def load_run_state_dict(self, run: int, state: dict) -> None:
+        (learner,) = state["learners"]
+        self.algorithm.load_state_dict(learner)
+        torch.set_rng_state(state["torch_rng"])

@@ -20,8 +20,11 @@ import torch
 from torch import nn
 
 from mcofis.algorithms.ddpg import DDPGConfig, soft_update, td_target
-from mcofis.algorithms.learner import Resumable
+from mcofis.algorithms.learner import OneRun, Resumable
+from mcofis.config import TrainConfig
 from mcofis.model import MCOTSK
+from odor_marl.config import SearchConfig
+from odor_marl.core import state_bounds
 from odor_marl.rollout import Step
 
 
@@ -159,3 +162,15 @@ class MADDPG(Resumable):
         return {"critic_loss": critic_loss.item(), "q": float((q.detach() * acted).sum() / acted.sum().clamp(min=1))}
 
     _NETS = ("_actors", "critic", "actors_targ", "critic_targ", "actor_opt", "critic_opt")
+
+
+def make_learner(actors: list[MCOTSK], search: SearchConfig, config: DDPGConfig, runs: list[TrainConfig],
+                 vectorised: bool | None = None) -> OneRun:  # fmt: skip
+    """The trainer's MADDPG ``Learner`` (registry entry ``"maddpg"``): one run, its robots one group, the actors
+    shared or one per robot (``sharing``), seeded ``runs[0].seed``."""
+    if len(runs) != 1:
+        raise ValueError(f"maddpg trains one run at a time, not {len(runs)}: give the trainer one seed")
+    (actor,), (run,) = actors, runs
+    n = search.n_robots
+    algorithm = MADDPG(actor, n, state_bounds(search)[0].size, config, run.seed, run.sharing == "shared")
+    return OneRun(algorithm, n, run.seed)

@@ -1,0 +1,82 @@
+"""The learner seam: the registry (``mcofis.config.LEARNERS``), ``TrainConfig.algorithm``, each learner's
+``Learner`` methods, the exploration distribution and ``odor-marl train --algorithm``."""
+
+from __future__ import annotations
+
+import importlib
+import json
+
+import numpy as np
+import pytest
+import torch
+
+from mcofis.algorithms.learner import Learner
+from mcofis.config import LEARNERS, DDPGConfig, TrainConfig, learner_section
+from mcofis.model import MCOTSK
+from mcofis.trainer import Trainer
+from odor_marl import make_config
+
+
+def _actor(seed: int = 0) -> MCOTSK:
+    torch.manual_seed(seed)
+    actor = MCOTSK()
+    actor.init_grid()
+    return actor
+
+
+def test_every_registered_learner_is_a_learner_and_names_its_section():
+    search = make_config("paper", max_steps=5)
+    for name, (config_type, factory) in LEARNERS.items():
+        module, function = factory.split(":")
+        learner = getattr(importlib.import_module(module), function)([_actor()], search, config_type(),
+                                                                      [TrainConfig(algorithm=name)], None)  # fmt: skip
+        missing = [m for m in dir(Learner) if not m.startswith("_") and not hasattr(learner, m)]
+        assert not missing, (name, missing)
+        assert all(hasattr(learner, a) for a in ("groups", "STEP_STATS", "EPISODE_STATS", "needs_state")), name
+        assert learner_section(name) == config_type.__name__.removesuffix("Config").lower()
+    assert learner_section("ddpg") == "ddpg" and learner_section("maddpg") == "ddpg"
+
+
+def test_an_unknown_learner_is_refused_by_name():
+    with pytest.raises(ValueError, match="algorithm = 'ppo' is not one of"):
+        TrainConfig(algorithm="ppo")
+    with pytest.raises(ValueError, match="algorithm"):
+        learner_section("ppo")
+
+
+def test_maddpg_trains_one_run_at_a_time():
+    search = make_config("paper", max_steps=5)
+    configs = [TrainConfig(seed=s, algorithm="maddpg") for s in (0, 1)]
+    with pytest.raises(ValueError, match="one run at a time"):
+        Trainer([_actor(0), _actor(1)], search, None, configs)
+
+
+@pytest.mark.parametrize("algorithm", sorted(LEARNERS))
+def test_the_exploration_distribution_is_the_noise_explore_draws(algorithm):
+    """``distribution``: N(act(obs), noise_std^2) per action; ``explore`` draws from it (then clips to [-1, 1]):
+    with std 0.05 around the grid actor's actions the clip is rare, and 4,000 draws match its mean and std."""
+    trainer = Trainer(_actor(), make_config("paper"), DDPGConfig(noise_std=0.05, noise_min=0.05),
+                      TrainConfig(algorithm=algorithm))  # fmt: skip
+    obs = np.array([[[2.0, 0.5]]], np.float32)  # (B = 1, n = 1, D = 2)
+    mean = trainer.learner.act(obs[None])[0]
+    dist = trainer.learner.distribution(0, torch.from_numpy(obs))
+    np.testing.assert_allclose(dist.mean.numpy(), mean, rtol=0, atol=1e-7)
+    np.testing.assert_allclose(dist.stddev.numpy(), 0.05)
+    assert (np.abs(mean) < 0.8).all()
+    draws = np.stack([trainer.learner.explore(0, mean) for _ in range(4000)])
+    np.testing.assert_allclose(draws.mean(0), mean, atol=0.004)  # 4 standard errors of 0.05 / sqrt(4000)
+    np.testing.assert_allclose(draws.std(0), 0.05, rtol=0.06)
+
+
+def test_the_train_command_runs_the_learner_it_names(tmp_path):
+    from experiments.cli import main
+
+    out = tmp_path / "maddpg"
+    assert main(["train", "--algorithm", "maddpg", "--episodes", "2", "--set", "max_steps=10", "--out", str(out)]) == 0
+    saved = json.loads((out / "config.json").read_text())
+    assert saved["train"]["algorithm"] == "maddpg" and saved["ddpg"] == json.loads(json.dumps(DDPGConfig().__dict__))
+    from experiments.training import CHECKPOINT_FILE, CHECKPOINT_VERSION
+    from odor_marl.io import load_tensors
+
+    (learner,) = load_tensors(out / "checkpoint.pt", CHECKPOINT_FILE, CHECKPOINT_VERSION)["trainer"]["learners"]
+    assert "critic" in learner and "critics" not in learner  # MADDPG's central critic, not DDPG's
