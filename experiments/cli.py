@@ -12,12 +12,10 @@ import zipfile
 #: What the parser shows without importing the library, so that ``--help`` and usage errors start at once
 #: (``tests/test_hardening.py`` ties the noise integrations to ``odor_marl.plume.config`` and the policies
 #: to ``baselines.CONTROLLERS``, the runs per process to ``experiments.units``): the corner-noise integrations and
-#: their default, evaluate's default policies, reproduce's default runs per process, train's learners
-#: (``mcofis.config.LEARNERS``).
+#: their default, evaluate's default policies, reproduce's default runs per process.
 NOISE_INTEGRATIONS, NOISE_DEFAULT = ("dt", "sqrt_dt"), "dt"
 DEFAULT_POLICIES = ("teacher", "upwind", "straight", "surge_cast", "chemotaxis", "levy_walk", "random_walk")
 RUNS_PER_PROCESS = 10
-LEARNERS = ("ddpg", "maddpg")
 
 
 def _seed(text: str) -> int:
@@ -118,8 +116,8 @@ def _learning_parsers(sub) -> None:
     _config_options(t, "paper", "SearchConfig/PlumeConfig, DDPGConfig (ddpg.*) or TrainConfig (train.*)")
     t.add_argument("--actor", default=None, help="initial actor (.pt); omit for the RL-only arm (grid init)")
     t.add_argument("--episodes", type=int, default=None, help="shorthand for --set episodes=E (default 360)")
-    t.add_argument("--algorithm", choices=tuple(LEARNERS), default=None,
-                   help="the learner (mcofis.config.LEARNERS; shorthand for --set train.algorithm=A, default ddpg)")
+    t.add_argument("--algorithm", default=None, help="the learner, a name in mcofis.config.LEARNERS (ddpg, maddpg, "
+                   "...; shorthand for --set train.algorithm=A, default ddpg)")  # fmt: skip
     t.add_argument("--sharing", choices=("shared", "per_agent"), default=None, help="shorthand (default shared)")
     t.add_argument("--rho", type=float, default=None, help="soft-update rho (paper 0.9; authors' code 0.99)")
     t.add_argument("--fresh-plume", action="store_true", help="a new plume every episode (reuse_plume=false)")

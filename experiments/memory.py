@@ -43,6 +43,7 @@ from mcofis.model import MCOTSK
 from mcofis.supervised import train_supervised
 from mcofis.trainer import Trainer
 from odor_marl import numerics
+from odor_marl.actions import ACTION_MODELS
 from odor_marl.checks import check_choice, check_int, coerce_numbers
 from odor_marl.config import SearchConfig, make_config
 from odor_marl.controllers import OdourBlind
@@ -163,8 +164,8 @@ def actor_config(env: SearchConfig, n_rules: int) -> MCOTSKConfig:
     """The memory actor: the plain Eqs. 1-5 MCOTSK (no LayerNorm or ReLU, so that it contains the hand-set
     teacher) with DropRule, on the env's observations, two outputs (heading offset, step)."""
     return MCOTSKConfig(n_inputs=len(feature_names(env)), n_rules=n_rules, n_outputs=2, layer_norm=False,
-                        relu=False, output_bounds=((-env.max_turn, env.max_turn), (0.0, env.max_step)),
-                        output_names=("offset", "step"), input_names=feature_names(env),
+                        relu=False, output_bounds=ACTION_MODELS["wind"].bounds(env),
+                        output_names=ACTION_MODELS["wind"].names, input_names=feature_names(env),
                         action_model="wind")  # fmt: skip
 
 

@@ -12,7 +12,7 @@ from __future__ import annotations
 import csv
 import json
 import shutil
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
@@ -150,13 +150,13 @@ def _checkpoint(out: Path, resolved: dict, train: TrainConfig) -> dict:
     checkpoint = out / "checkpoint.pt"
     if not checkpoint.exists():
         raise ValueError(f"--resume: no checkpoint in {out}")
-    saved = json.loads((out / "config.json").read_text())
+    saved = _newer_defaults(json.loads((out / "config.json").read_text()))
     changed = differences(saved, resolved, ignore={"train.episodes"})
     if changed:
         raise ValueError(f"--resume: {out} was trained with other settings ({'; '.join(changed[:5])}); use another "
                          "--out, or --overwrite to start afresh")  # fmt: skip
     payload = load_tensors(checkpoint, CHECKPOINT_FILE, CHECKPOINT_VERSION)
-    changed = differences(payload.get("config", resolved), resolved, ignore={"train.episodes"})
+    changed = differences(_newer_defaults(payload.get("config", resolved)), resolved, ignore={"train.episodes"})
     if changed:  # a checkpoint copied from another run
         raise ValueError(f"--resume: {checkpoint} belongs to a run with other settings ({'; '.join(changed[:5])})")
     state = payload["trainer"]
@@ -168,6 +168,14 @@ def _checkpoint(out: Path, resolved: dict, train: TrainConfig) -> dict:
         raise ValueError(f"--resume: {out} has already run {state['episode']} episodes, more than "
                          f"episodes = {train.episodes}")  # fmt: skip
     return state
+
+
+def _newer_defaults(saved: dict) -> dict:
+    """A saved config tree with the loop settings added since it was written at their defaults, which are the old
+    behaviour (``train.algorithm``: runs before the registry were all DDPG)."""
+    if "train" not in saved:
+        return saved
+    return {**saved, "train": {**asdict(TrainConfig()), **saved["train"]}}
 
 
 def non_finite(tree, prefix: str = "") -> list[str]:

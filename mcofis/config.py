@@ -6,7 +6,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from odor_marl.actions import LEVY_BOUNDS, LEVY_NAMES
+from odor_marl.actions import ACTION_MODELS, LEVY_BOUNDS, LEVY_NAMES
 from odor_marl.checks import check_bool, check_choice, check_int, check_number, coerce_numbers
 
 
@@ -39,7 +39,7 @@ class MCOTSKConfig:
         check_choice("consequent", self.consequent, ("mcotsk", "mimo"))
         check_choice("firing", self.firing, ("product", "htsk"))
         check_number("drop_rule", self.drop_rule, 0.0, 1.0, high_open=True)
-        check_choice("action_model", self.action_model, ("levy", "direct", "wind"))
+        check_choice("action_model", self.action_model, tuple(ACTION_MODELS))
         if len(self.output_bounds) != self.n_outputs or len(self.output_names) != self.n_outputs:
             raise ValueError(f"output_bounds and output_names need {self.n_outputs} entries (n_outputs)")
         if len(self.input_names) != self.n_inputs:
@@ -117,10 +117,11 @@ class DDPGConfig:
 
 SHARING = ("shared", "per_agent")
 
-#: The trainer's learners: name -> (config class, factory ``"module:function"``), the factory
-#: ``make_learner(actors, search, config, runs, vectorised)`` returning a ``mcofis.algorithms.learner.Learner``
-#: of len(runs) runs. Named here, free of torch, so a command line checks a name before loading any learner.
-LEARNERS: dict[str, tuple[type, str]] = {
+#: The trainer's learners: name -> (config class, factory), the factory ``make_learner(actors, search, config, runs,
+#: vectorised)`` returning a ``mcofis.algorithms.learner.Learner`` of len(runs) runs, as ``"module:function"``
+#: (imported on first use: named here, free of torch, so a command line checks a name before loading any learner)
+#: or the function itself (a learner registered at run time).
+LEARNERS: dict[str, tuple[type, object]] = {
     "ddpg": (DDPGConfig, "mcofis.algorithms.ddpg:make_learner"),
     "maddpg": (DDPGConfig, "mcofis.algorithms.maddpg:make_learner"),
 }

@@ -29,8 +29,11 @@ import numpy as np
 import torch
 
 from mcofis.model import MCOTSK, MCOTSKConfig
+from odor_marl.actions import ACTION_MODELS
 from odor_marl.config import SearchConfig
 from odor_marl.observations import feature_names
+
+WIND = ACTION_MODELS["wind"]
 
 
 def memory_surge_cast_actor(config: SearchConfig, surge_time: float = 2.0, amplitude: float = 2.0,
@@ -42,8 +45,8 @@ def memory_surge_cast_actor(config: SearchConfig, surge_time: float = 2.0, ampli
     m, dt = len(names), config.step_duration
     h = 2 * surge_time - dt if surge_time > 0 else -1e3  # no surge regime when surge_time is 0
     model = MCOTSK(MCOTSKConfig(n_inputs=m, n_rules=6, n_outputs=2, drop_rule=0.0, layer_norm=False, relu=False,
-                                output_bounds=((-config.max_turn, config.max_turn), (0.0, config.max_step)),
-                                output_names=("offset", "step"), input_names=names, action_model="wind"))  # fmt: skip
+                                output_bounds=WIND.bounds(config), output_names=WIND.names, input_names=names,
+                                action_model="wind"))  # fmt: skip
     centres, widths = np.zeros((6, m)), np.full((6, m), 1e3)
     consequent, omega = np.zeros((6, m + 1)), np.zeros((2, 6))
     k, g, a0 = sharpness, growth, amplitude

@@ -89,11 +89,12 @@ class Trainer:
         for actor in actors:
             _check_actor(actor, search)
         config_type, factory = LEARNERS[cfg.algorithm]
-        module, name = factory.split(":")
+        if isinstance(factory, str):  # "module:function", imported on first use
+            module, name = factory.split(":")
+            factory = getattr(importlib.import_module(module), name)
         self.learner_config = learner_config if learner_config is not None else config_type()
         self.search, self.runs = search, len(self.configs)
-        self.learner: Learner = getattr(importlib.import_module(module), name)(
-            actors, search, self.learner_config, self.configs, vectorised)
+        self.learner: Learner = factory(actors, search, self.learner_config, self.configs, vectorised)
         self.groups = self.learner.groups
         self.core = _training_core(search, cfg, self.runs * cfg.worlds, actors[0])
         self.episode = 0

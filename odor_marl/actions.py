@@ -1,12 +1,15 @@
 """Action models: from an action in Box(-1, 1) to the robot's new heading and step length, and back.
 
 All functions take arrays of any common shape (B, N robots, ...); angles in rad, lengths in m.
-``LEVY_BOUNDS`` is the one home of the paper's (mu, alpha, beta) ranges: ``SearchConfig``, the
-controllers and the MCOTSK's output rescale all read it.
+``ACTION_MODELS`` is the one table of the action models (``SearchConfig`` checks against it, the compiled step
+takes their codes from it, an actor's outputs are named and bounded by it); ``LEVY_BOUNDS`` is the one home of
+the paper's (mu, alpha, beta) ranges: ``SearchConfig``, the controllers and the MCOTSK's output rescale read it.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -17,6 +20,25 @@ if TYPE_CHECKING:
 #: The Levy parameters' ranges (the authors' code): mu in [1.02, 3], alpha and beta in [0, 1], in this order.
 LEVY_BOUNDS: tuple[tuple[float, float], ...] = ((1.02, 3.0), (0.0, 1.0), (0.0, 1.0))
 LEVY_NAMES = ("mu", "alpha", "beta")
+
+
+@dataclass(frozen=True)
+class ActionModel:
+    """An action model: the ``names`` of its numbers (their number is its width), each in [-1, 1] and mapped
+    linearly onto the physical range ``bounds(config)`` gives it (``decode``; the compiled step follows it by the
+    model's position in ``ACTION_MODELS``)."""
+
+    names: tuple[str, ...]
+    bounds: Callable[[SearchConfig], tuple[tuple[float, float], ...]]
+
+
+#: The action models: ``levy`` (the paper, Eqs. 11-13), ``direct`` (a turn from the heading and a step) and
+#: ``wind`` (ours: a heading offset from upwind and a step).
+ACTION_MODELS: dict[str, ActionModel] = {
+    "levy": ActionModel(LEVY_NAMES, lambda c: (c.mu_bounds, c.alpha_bounds, c.beta_bounds)),
+    "direct": ActionModel(("turn", "step"), lambda c: ((-c.max_turn, c.max_turn), (0.0, c.max_step))),
+    "wind": ActionModel(("offset", "step"), lambda c: ((-c.max_turn, c.max_turn), (0.0, c.max_step))),
+}
 
 
 def upwind_direction(wind: np.ndarray) -> np.ndarray:

@@ -13,7 +13,7 @@ from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
-from odor_marl.actions import LEVY_BOUNDS
+from odor_marl.actions import ACTION_MODELS, LEVY_BOUNDS
 from odor_marl.checks import (
     check_bool,
     check_choice,
@@ -23,12 +23,12 @@ from odor_marl.checks import (
     did_you_mean,
     load_yaml,  # fmt: skip
 )
+from odor_marl.observations import FEATURES
 from odor_marl.plume.config import PlumeConfig, steps
 from odor_marl.plume.factory import check_model
 from odor_marl.seeds import TEST_OFFSET
 from odor_marl.tasks import benchmark_presets
 
-ACTION_MODELS = ("levy", "direct", "wind")
 #: The robots' sensor drops each puff beyond 3 puff radii, as pompy's ConcentrationArrayGenerator
 #: (``kernel_rad_mult=3``) does, from whose arrays the authors' robots read. The exact Gaussian sum
 #: (``conc_cutoff=None``, pompy's point sampler) also carries tails down to 1e-300 that no sensor
@@ -43,10 +43,6 @@ def task_plume(**fields: Any) -> PlumeConfig:
 
 
 REWARDS = ("paper", "authors")
-#: Observation features (``odor_marl.observations``); "neighbours" has 3 values per neighbour. The last four
-#: carry the past (memory features) or the heading relative to the wind.
-FEATURES = ("concentration", "concentration_change", "wind", "heading", "position", "neighbours",
-            "since_detection", "travel", "trace", "upwind_heading")  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -69,7 +65,7 @@ class SearchConfig:
     heading as an offset in [-max_turn, max_turn] from the local upwind direction (0: upwind, +-pi/2:
     across the wind) and the step in [0, max_step], so surging and casting are constant actions.
 
-    Observations: the features named in ``observations`` (see ``FEATURES``), concatenated; readings
+    Observations: the features named in ``observations`` (``odor_marl.observations.FEATURES``), concatenated; readings
     are clipped to [0, reading_max], wind to +-wind_max; ``n_neighbours`` nearest other robots for the
     "neighbours" feature. Memory features (``odor_marl.observations``): a detection is a reading above
     ``memory_threshold``; the time since the last one (or the start) is capped at ``memory_horizon`` s;
@@ -158,7 +154,7 @@ class SearchConfig:
                         f"start box start_x={self.start_x}, start_y={box} comes within success_radius="
                         f"{self.success_radius} of source {k} at {(sx, sy)}: robots could start at the source"
                     )
-        check_choice("action_model", self.action_model, ACTION_MODELS)
+        check_choice("action_model", self.action_model, tuple(ACTION_MODELS))
         _check_interval("mu_bounds", self.mu_bounds, 1.0, 100.0, open_low=True)
         _check_interval("alpha_bounds", self.alpha_bounds, 0.0, 1.0)
         _check_interval("beta_bounds", self.beta_bounds, 0.0, 1.0)
@@ -169,7 +165,7 @@ class SearchConfig:
         if not self.observations:
             raise ValueError(f"observations must name at least one of {list(FEATURES)}")
         for name in self.observations:
-            check_choice("observations", name, FEATURES)
+            check_choice("observations", name, tuple(FEATURES))
         if len(set(self.observations)) != len(self.observations):
             raise ValueError(f"observations lists a feature twice: {self.observations}")
         check_int("n_neighbours", self.n_neighbours, 0, self.n_robots - 1)
@@ -191,7 +187,7 @@ class SearchConfig:
 
     @property
     def action_size(self) -> int:
-        return 3 if self.action_model == "levy" else 2
+        return len(ACTION_MODELS[self.action_model].names)
 
     def to_dict(self) -> dict[str, Any]:
         """Plain data (JSON/YAML friendly) that ``make_config`` accepts back."""

@@ -54,14 +54,14 @@ def kernel_arguments(config: SearchConfig) -> tuple:
     bounds (3, 2), (L_min, max step, max turn), the feature codes, the float scalars and the integer flags."""
     p = config.plume
     bounds = np.array([config.mu_bounds, config.alpha_bounds, config.beta_bounds], dtype=float)
-    features = np.array([core_kernel.FEATURES.index(f) for f in config.observations], dtype=np.int64)
+    features = np.array([core_kernel.FEATURE_CODES[f] for f in config.observations], dtype=np.int64)
     scalars = np.array([config.memory_threshold, config.step_duration, config.memory_horizon,
                         np.exp(-config.step_duration / config.trace_tau), config.success_radius, p.x_min, p.x_max,
                         p.y_min, p.y_max, config.reward_c0, config.success_reward, config.boundary_penalty,
                         config.step_penalty], dtype=float)  # fmt: skip
     flags = np.array([config.reward == "authors", config.end_when_all_found, config.max_steps], dtype=np.int64)
     levy = (float(config.levy_min_step), float(config.max_step), float(config.max_turn))
-    return core_kernel.ACTION_MODELS.index(config.action_model), bounds, levy, features, scalars, flags
+    return core_kernel.MODEL_CODES[config.action_model], bounds, levy, features, scalars, flags
 
 
 class SearchCore:

@@ -18,12 +18,25 @@ import math
 import numba
 import numpy as np
 
+from odor_marl.actions import ACTION_MODELS
+from odor_marl.observations import FEATURES
 from odor_marl.plume.rng import uniform_scalar
 
-#: Action models and observation features as the kernels' codes (the order of ``SearchConfig``'s names).
-ACTION_MODELS = ("levy", "direct", "wind")
-FEATURES = ("concentration", "concentration_change", "wind", "heading", "position", "neighbours",
-            "since_detection", "travel", "trace", "upwind_heading")  # fmt: skip
+#: The kernels' codes: each action model and observation feature by its position in its table
+#: (``odor_marl.actions.ACTION_MODELS``, ``odor_marl.observations.FEATURES``). The branches below are written
+#: against these numbers (numba compiles them as constants, and its cache follows this file only), so the tables'
+#: order is checked here, at import: a model or feature the kernels do not know is refused before any episode.
+LEVY, DIRECT, WIND = range(3)
+(CONCENTRATION, CONCENTRATION_CHANGE, WIND_FEATURE, HEADING, POSITION, NEIGHBOURS, SINCE_DETECTION, TRAVEL, TRACE,
+ UPWIND_HEADING) = range(10)  # fmt: skip
+_KNOWN = (("levy", "direct", "wind"), ("concentration", "concentration_change", "wind", "heading", "position",
+          "neighbours", "since_detection", "travel", "trace", "upwind_heading"))  # fmt: skip
+if (tuple(ACTION_MODELS), tuple(FEATURES)) != _KNOWN:
+    raise ImportError(f"odor_marl.core_kernel compiles the action models {_KNOWN[0]} and the features {_KNOWN[1]}, "
+                      f"in this order; the tables hold {tuple(ACTION_MODELS)} and {tuple(FEATURES)}: give the new "
+                      "entries their kernel branches and codes")  # fmt: skip
+MODEL_CODES = {name: k for k, name in enumerate(ACTION_MODELS)}
+FEATURE_CODES = {name: k for k, name in enumerate(FEATURES)}
 #: Robot status codes (``SearchCore.status``; ``odor_marl.core`` exports them).
 STATUS = ("running", "found_source", "left_area", "truncated", "all_found")
 RUNNING, FOUND, LEFT, TRUNCATED, ALL_FOUND = range(len(STATUS))
@@ -56,7 +69,7 @@ def move(actions, active, heading, pos, path, steps, wind, keys, t, model, bound
             upwind[b, n] = up
             a0 = min(max(actions[b, n, 0] if act else 0.0, -1.0), 1.0)
             a1 = min(max(actions[b, n, 1] if act else 0.0, -1.0), 1.0)
-            if model == 0:
+            if model == LEVY:
                 a2 = min(max(actions[b, n, 2] if act else 0.0, -1.0), 1.0)
                 counter = np.uint64(t[b]) * np.uint64(n_robots) + np.uint64(n)
                 r0 = uniform_scalar(keys[b], counter * np.uint64(2))
@@ -71,7 +84,7 @@ def move(actions, active, heading, pos, path, steps, wind, keys, t, model, bound
             else:
                 turn = a0 * max_turn
                 step = _rescale(a1, 0.0, max_step)
-                new_heading = _wrap((up if model == 2 else heading[b, n]) + turn)
+                new_heading = _wrap((up if model == WIND else heading[b, n]) + turn)
             if not act:
                 step = 0.0
                 new_heading = heading[b, n]
@@ -190,29 +203,29 @@ def _observe(b, n, pos, heading, reading, prev_reading, wind, since, trace, trav
     c, s = math.cos(heading[b, n]), math.sin(heading[b, n])
     i = 0
     for f in features:
-        if f == 0:
+        if f == CONCENTRATION:
             i = _put(obs, b, n, i, reading[b, n], low, high)
-        elif f == 1:
+        elif f == CONCENTRATION_CHANGE:
             i = _put(obs, b, n, i, reading[b, n] - prev_reading[b, n], low, high)
-        elif f == 2:
+        elif f == WIND_FEATURE:
             i = _put(obs, b, n, i, c * wind[b, n, 0] + s * wind[b, n, 1], low, high)
             i = _put(obs, b, n, i, -s * wind[b, n, 0] + c * wind[b, n, 1], low, high)
-        elif f == 3:
+        elif f == HEADING:
             i = _put(obs, b, n, i, c, low, high)
             i = _put(obs, b, n, i, s, low, high)
-        elif f == 4:
+        elif f == POSITION:
             i = _put(obs, b, n, i, pos[b, n, 0], low, high)
             i = _put(obs, b, n, i, pos[b, n, 1], low, high)
-        elif f == 5:
+        elif f == NEIGHBOURS:
             i = _neighbours(b, n, pos, heading, reading, n_neighbours, low, high, obs, i)
-        elif f == 6:
+        elif f == SINCE_DETECTION:
             i = _put(obs, b, n, i, since[b, n], low, high)
-        elif f == 7:
+        elif f == TRAVEL:
             i = _put(obs, b, n, i, travel[b, n, 0], low, high)
             i = _put(obs, b, n, i, travel[b, n, 1], low, high)
-        elif f == 8:
+        elif f == TRACE:
             i = _put(obs, b, n, i, trace[b, n], low, high)
-        else:
+        elif f == UPWIND_HEADING:
             rel = heading[b, n] - math.atan2(-wind[b, n, 1], -wind[b, n, 0])
             i = _put(obs, b, n, i, math.cos(rel), low, high)
             i = _put(obs, b, n, i, math.sin(rel), low, high)

@@ -22,64 +22,98 @@ never smelled anything would observe: readings 0, its clock and travel since the
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
 
 from odor_marl.actions import upwind_direction
-from odor_marl.config import SearchConfig
 
 if TYPE_CHECKING:
+    from odor_marl.config import SearchConfig
     from odor_marl.core import SearchCore
+
+
+@dataclass(frozen=True)
+class Feature:
+    """One observation feature. ``names(config)``: its components' names (their number is its width);
+    ``bounds(config)``: their (low, high) lists; ``value(core, reading, blind)``: its (B, N, width) values, the numpy
+    statement that the compiled kernel (``odor_marl.core_kernel._observe``, by the feature's position in
+    ``FEATURES``) follows; ``odour(name)``: whether a component comes from odour readings (``blind``
+    observations replace those)."""
+
+    names: Callable[[SearchConfig], list[str]]
+    bounds: Callable[[SearchConfig], tuple[list[float], list[float]]]
+    value: Callable[[SearchCore, np.ndarray, bool], np.ndarray]
+    odour: Callable[[str], bool] = lambda name: False
+
+
+def _span(config: SearchConfig) -> float:
+    p = config.plume
+    return float(np.hypot(p.x_max - p.x_min, p.y_max - p.y_min))
+
+
+def _pair(cos_sin: np.ndarray) -> np.ndarray:
+    return np.stack([np.cos(cos_sin), np.sin(cos_sin)], axis=-1)
+
+
+def _since(core: SearchCore, reading: np.ndarray, blind: bool) -> np.ndarray:
+    cfg = core.config
+    start = np.minimum(core.t[:, None] * cfg.step_duration, cfg.memory_horizon) + 0.0 * reading
+    return (start if blind else core.since)[..., None]
+
+
+def _always(name: str) -> bool:
+    return True
+
+
+#: Every observation feature, by name; a config's ``observations`` concatenates the ones it names, in its order.
+FEATURES: dict[str, Feature] = {
+    "concentration": Feature(lambda c: ["C_t"], lambda c: ([0.0], [c.reading_max]),
+                             lambda core, reading, blind: reading[..., None], _always),
+    "concentration_change": Feature(
+        lambda c: ["dC_t"], lambda c: ([-c.reading_max], [c.reading_max]),
+        lambda core, reading, blind: (reading - (0.0 if blind else core.prev_reading))[..., None], _always),
+    "wind": Feature(lambda c: ["wind_along", "wind_left"], lambda c: ([-c.wind_max] * 2, [c.wind_max] * 2),
+                    lambda core, reading, blind: to_robot_frame(core.wind, core.heading)),
+    "heading": Feature(lambda c: ["cos_heading", "sin_heading"], lambda c: ([-1.0, -1.0], [1.0, 1.0]),
+                       lambda core, reading, blind: _pair(core.heading)),
+    "position": Feature(lambda c: ["x", "y"],
+                        lambda c: ([c.plume.x_min, c.plume.y_min], [c.plume.x_max, c.plume.y_max]),
+                        lambda core, reading, blind: core.pos),
+    "neighbours": Feature(
+        lambda c: [f"neighbour{k}_{v}" for k in range(c.n_neighbours) for v in ("along", "left", "C")],
+        lambda c: ([-_span(c), -_span(c), 0.0] * c.n_neighbours, [_span(c), _span(c), c.reading_max] * c.n_neighbours),
+        lambda core, reading, blind: _neighbours(core, reading), lambda name: name.endswith("_C")),
+    "since_detection": Feature(lambda c: ["t_since"], lambda c: ([0.0], [c.memory_horizon]), _since, _always),
+    "travel": Feature(lambda c: ["travel_up", "travel_cross"], lambda c: ([-_span(c)] * 2, [_span(c)] * 2),
+                      lambda core, reading, blind: core.travel_start if blind else core.travel, _always),
+    "trace": Feature(lambda c: ["C_trace"], lambda c: ([0.0], [c.reading_max]),
+                     lambda core, reading, blind: (0.0 * core.trace if blind else core.trace)[..., None], _always),
+    "upwind_heading": Feature(lambda c: ["cos_rel", "sin_rel"], lambda c: ([-1.0, -1.0], [1.0, 1.0]),
+                              lambda core, reading, blind: _pair(core.heading - upwind_direction(core.wind))),
+}
 
 
 def feature_bounds(config: SearchConfig) -> tuple[np.ndarray, np.ndarray]:
     """(low, high) float32 vectors of the concatenated observation."""
-    p = config.plume
-    c, w = config.reading_max, config.wind_max
-    span = float(np.hypot(p.x_max - p.x_min, p.y_max - p.y_min))
-    table = {
-        "concentration": ([0.0], [c]),
-        "concentration_change": ([-c], [c]),
-        "wind": ([-w, -w], [w, w]),
-        "heading": ([-1.0, -1.0], [1.0, 1.0]),
-        "position": ([p.x_min, p.y_min], [p.x_max, p.y_max]),
-        "neighbours": ([-span, -span, 0.0] * config.n_neighbours, [span, span, c] * config.n_neighbours),
-        "since_detection": ([0.0], [config.memory_horizon]),
-        "travel": ([-span, -span], [span, span]),
-        "trace": ([0.0], [c]),
-        "upwind_heading": ([-1.0, -1.0], [1.0, 1.0]),
-    }
-    low = np.concatenate([table[f][0] for f in config.observations]).astype(np.float32)
-    high = np.concatenate([table[f][1] for f in config.observations]).astype(np.float32)
+    bounds = [FEATURES[f].bounds(config) for f in config.observations]
+    low = np.concatenate([b[0] for b in bounds]).astype(np.float32)
+    high = np.concatenate([b[1] for b in bounds]).astype(np.float32)
     return low, high
 
 
 def feature_names(config: SearchConfig) -> tuple[str, ...]:
     """Names of the observation's components, in order (the paper's: ``("C_t", "dC_t")``)."""
-    table = {
-        "concentration": ["C_t"],
-        "concentration_change": ["dC_t"],
-        "wind": ["wind_along", "wind_left"],
-        "heading": ["cos_heading", "sin_heading"],
-        "position": ["x", "y"],
-        "neighbours": [f"neighbour{k}_{v}" for k in range(config.n_neighbours) for v in ("along", "left", "C")],
-        "since_detection": ["t_since"],
-        "travel": ["travel_up", "travel_cross"],
-        "trace": ["C_trace"],
-        "upwind_heading": ["cos_rel", "sin_rel"],
-    }
-    return tuple(name for f in config.observations for name in table[f])
-
-
-#: Components that come from odour readings (the neighbours' readings end in "_C").
-ODOUR_NAMES = ("C_t", "dC_t", "t_since", "travel_up", "travel_cross", "C_trace")
+    return tuple(name for f in config.observations for name in FEATURES[f].names(config))
 
 
 def odour_columns(config: SearchConfig) -> list[int]:
     """Indices of the observation's components that come from odour readings (C_t, dC_t, the neighbours' C
     and the memory features); ``blind`` observations replace them."""
-    return [i for i, name in enumerate(feature_names(config)) if name in ODOUR_NAMES or name.endswith("_C")]
+    names = [(name, FEATURES[f].odour) for f in config.observations for name in FEATURES[f].names(config)]
+    return [i for i, (name, odour) in enumerate(names) if odour(name)]
 
 
 def to_robot_frame(vec: np.ndarray, heading: np.ndarray) -> np.ndarray:
@@ -91,32 +125,8 @@ def to_robot_frame(vec: np.ndarray, heading: np.ndarray) -> np.ndarray:
 def observe(core: SearchCore, blind: bool = False) -> np.ndarray:
     """(B, N, D) float32 observations of every robot, clipped to the bounds; ``blind``: as a robot that has
     never smelled anything would observe them."""
-    cfg = core.config
     reading = np.zeros_like(core.reading) if blind else core.reading
-    parts = []
-    for name in cfg.observations:
-        if name == "concentration":
-            parts.append(reading[..., None])
-        elif name == "concentration_change":
-            parts.append((reading - (0.0 if blind else core.prev_reading))[..., None])
-        elif name == "wind":
-            parts.append(to_robot_frame(core.wind, core.heading))
-        elif name == "heading":
-            parts.append(np.stack([np.cos(core.heading), np.sin(core.heading)], axis=-1))
-        elif name == "position":
-            parts.append(core.pos)
-        elif name == "neighbours":
-            parts.append(_neighbours(core, reading))
-        elif name == "since_detection":
-            start = np.minimum(core.t[:, None] * cfg.step_duration, cfg.memory_horizon) + 0.0 * reading
-            parts.append((start if blind else core.since)[..., None])
-        elif name == "travel":
-            parts.append(core.travel_start if blind else core.travel)
-        elif name == "trace":
-            parts.append((0.0 * core.trace if blind else core.trace)[..., None])
-        elif name == "upwind_heading":
-            rel = core.heading - upwind_direction(core.wind)
-            parts.append(np.stack([np.cos(rel), np.sin(rel)], axis=-1))
+    parts = [FEATURES[name].value(core, reading, blind) for name in core.config.observations]
     low, high = core.obs_bounds
     return np.clip(np.concatenate(parts, axis=-1), low, high).astype(np.float32)
 

@@ -9,11 +9,12 @@ import numpy as np
 import pytest
 
 from odor_marl import SearchCore, make_config
+from odor_marl.actions import ACTION_MODELS
+from odor_marl.observations import FEATURES
 
 STATE = ("pos", "heading", "path", "steps", "status", "reading", "prev_reading", "wind", "found_by", "found_step",
          "found_source", "since", "trace", "travel", "travel_start", "obs", "t")  # fmt: skip
-ALL_FEATURES = ["concentration", "concentration_change", "wind", "heading", "position", "neighbours",
-                "since_detection", "travel", "trace", "upwind_heading"]  # fmt: skip
+ALL_FEATURES = list(FEATURES)  # every feature of the one table, and below every action model of the other
 CASES = {
     "paper": ("paper", {}),
     "multi_4x2": ("multi_4x2", {}),
@@ -23,6 +24,8 @@ CASES = {
     "authors' reward, noise, threshold": ("paper", {"reward": "authors", "sensor_noise": 0.5,
                                                     "detection_threshold": 0.05, "max_step": 2.0}),  # fmt: skip
     "multi_8x3, all found does not end": ("multi_8x3", {"end_when_all_found": False, "success_radius": 6.0}),
+    **{f"every feature, {model}": ("search_team_v0", {"action_model": model, "observations": ALL_FEATURES,
+                                                      "n_robots": 3, "n_neighbours": 2}) for model in ACTION_MODELS},
 }
 
 

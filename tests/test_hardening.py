@@ -187,7 +187,6 @@ def test_the_command_line_starts_without_the_library():
     assert cli.NOISE_INTEGRATIONS == NOISE_INTEGRATIONS and cli.NOISE_DEFAULT == PlumeConfig.noise_integration
     assert set(cli.DEFAULT_POLICIES) <= set(CONTROLLERS)
     assert cli.RUNS_PER_PROCESS == __import__("experiments.units").units.RUNS_PER_PROCESS
-    assert cli.LEARNERS == tuple(__import__("mcofis.config").config.LEARNERS)
     code = ("import sys; from experiments import cli\n"
             "try:\n    cli.build_parser().parse_args(['--help'])\nexcept SystemExit:\n    pass\n"
             "print(sorted(m for m in ('torch', 'numba', 'odor_marl', 'matplotlib', 'scipy') if m in sys.modules))")

@@ -27,7 +27,7 @@ def _actor(seed: int = 0) -> MCOTSK:
 def test_every_registered_learner_is_a_learner_and_names_its_section():
     search = make_config("paper", max_steps=5)
     for name, (config_type, factory) in LEARNERS.items():
-        module, function = factory.split(":")
+        module, function = factory.split(":")  # the library's own are named, loaded on first use
         learner = getattr(importlib.import_module(module), function)([_actor()], search, config_type(),
                                                                       [TrainConfig(algorithm=name)], None)  # fmt: skip
         missing = [m for m in dir(Learner) if not m.startswith("_") and not hasattr(learner, m)]
@@ -80,3 +80,24 @@ def test_the_train_command_runs_the_learner_it_names(tmp_path):
 
     (learner,) = load_tensors(out / "checkpoint.pt", CHECKPOINT_FILE, CHECKPOINT_VERSION)["trainer"]["learners"]
     assert "critic" in learner and "critics" not in learner  # MADDPG's central critic, not DDPG's
+
+
+def test_a_run_saved_before_the_registry_resumes_as_ddpg(tmp_path, capsys):
+    """Runs written before ``train.algorithm`` existed were DDPG: their config lacks the field and resumes."""
+    from experiments.cli import main
+    from experiments.training import CHECKPOINT_FILE, CHECKPOINT_VERSION
+    from odor_marl.io import load_tensors, save_tensors
+
+    out, args = tmp_path / "old", ["train", "--set", "max_steps=10", "--out", str(tmp_path / "old")]
+    assert main([*args, "--episodes", "2"]) == 0
+    config = json.loads((out / "config.json").read_text())
+    del config["train"]["algorithm"]
+    (out / "config.json").write_text(json.dumps(config))
+    payload = load_tensors(out / "checkpoint.pt", CHECKPOINT_FILE, CHECKPOINT_VERSION)
+    del payload["config"]["train"]["algorithm"]
+    save_tensors(out / "checkpoint.pt", CHECKPOINT_FILE, CHECKPOINT_VERSION, payload)
+    assert main([*args, "--episodes", "3", "--resume"]) == 0
+    assert len((out / "rewards.csv").read_text().splitlines()) == 1 + 3
+    maddpg = ["train", "--set", "max_steps=10", "train.algorithm=maddpg", "--out", str(out), "--episodes", "4"]
+    assert main([*maddpg, "--resume"]) == 2  # not the same run
+    assert "train.algorithm: 'ddpg' -> 'maddpg'" in capsys.readouterr().err
