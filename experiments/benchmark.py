@@ -33,6 +33,7 @@ import numpy as np
 from baselines import FuzzyLevyTaxis, SurgeCast
 from baselines.infotaxis import Infotaxis
 from experiments import tuning
+from experiments.benchmark_report import task_picture, write_report
 from experiments.judging import BLIND, blind_policies, ceiling, masked, odour_share, search_blind
 from experiments.reproduce import Stage
 from experiments.units import BACKENDS, run_units
@@ -165,8 +166,6 @@ def evaluate_task(spec: Task, config: SearchConfig, cfg: BenchmarkConfig, detect
             "n_sources": config.plume.n_sources, "tuned": tuned, **judge(raw, cfg),
             "seconds": time.perf_counter() - began}  # fmt: skip
     if picture is not None:
-        from experiments.benchmark_report import task_picture
-
         best = unit["best_odour"]["policy"]
         task_picture(policies[best], raw[best], config, spec, picture, title=best)
     return unit
@@ -193,8 +192,6 @@ def run_task(out: str, cfg: BenchmarkConfig, name: str) -> dict:
 def benchmark(out: str | Path, cfg: BenchmarkConfig, log=print) -> dict:
     """Run (or resume) every task into ``out``; writes ``benchmark.json``, ``benchmark.md``, the success figure
     and each task's picture."""
-    from experiments.benchmark_report import write_report
-
     out = Path(out)
     write_json(out / "config.json", {"benchmark": asdict(cfg), "numerics": numerics.record()})
     units = run_units(run_task, [(str(out), cfg, name) for name in cfg.tasks], cfg.backend, cfg.address,

@@ -9,7 +9,6 @@ from pathlib import Path
 import numpy as np
 from matplotlib.patches import Rectangle
 
-from experiments.benchmark import ODOUR, POLICIES
 from experiments.figures import _trial_frame
 from experiments.judging import BLIND
 from odor_marl.config import SearchConfig
@@ -58,8 +57,7 @@ def task_table(unit: dict) -> str:
     head += (" median steps | median overhead | masked success | odour share (points, 95 % CI) | McNemar p |"
              " uses odour |")
     lines = [head, "|" + "---|" * (head.count("|") - 1)]
-    for name in POLICIES:
-        r = unit["policies"][name]
+    for name, r in unit["policies"].items():  # in the benchmark's order: the blind policies, then the odour ones
         cells = [f"{name}{' (blind)' if name in BLIND else ''}", f"{_pct(r['success'])} ({_ci(r['success_ci'])})"]
         if several:
             cells.append(f"{_pct(r['any_source'])} ({_ci(r['any_source_ci'])})")
@@ -115,9 +113,10 @@ def markdown(result: dict) -> str:
 def plot_success(result: dict, path: str | Path) -> Path:
     """Success per task (groups) and policy (bars), blind policies hatched, the ceiling rule dashed."""
     tasks = list(result["tasks"])
+    policies = list(result["tasks"][tasks[0]]["policies"])
     fig, ax = new_figure(figsize=(max(8, 1.9 * len(tasks)), 4.2), dpi=110)
-    width = 0.8 / len(POLICIES)
-    for j, name in enumerate(POLICIES):
+    width = 0.8 / len(policies)
+    for j, name in enumerate(policies):
         rates = np.array([result["tasks"][t]["policies"][name]["success"] for t in tasks])
         ci = np.array([result["tasks"][t]["policies"][name]["success_ci"] for t in tasks])
         x = np.arange(len(tasks)) - 0.4 + (j + 0.5) * width
@@ -157,4 +156,4 @@ def write_report(out: Path, result: dict) -> Path:
     return out / "benchmark.md"
 
 
-__all__ = ["ODOUR", "markdown", "plot_success", "summary_table", "task_picture", "task_table", "write_report"]
+__all__ = ["markdown", "plot_success", "summary_table", "task_picture", "task_table", "write_report"]

@@ -10,12 +10,22 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import Protocol
 
 import numpy as np
 
-if TYPE_CHECKING:
-    from odor_marl.config import SearchConfig
+
+class ActionSettings(Protocol):
+    """What the action models read of an ``odor_marl.config.SearchConfig`` (typed structurally, so that the config,
+    which checks its names against ``ACTION_MODELS``, and this module do not import each other)."""
+
+    action_model: str
+    mu_bounds: tuple[float, float]
+    alpha_bounds: tuple[float, float]
+    beta_bounds: tuple[float, float]
+    levy_min_step: float
+    max_step: float
+    max_turn: float
 
 #: The Levy parameters' ranges (the authors' code): mu in [1.02, 3], alpha and beta in [0, 1], in this order.
 LEVY_BOUNDS: tuple[tuple[float, float], ...] = ((1.02, 3.0), (0.0, 1.0), (0.0, 1.0))
@@ -29,7 +39,7 @@ class ActionModel:
     model's position in ``ACTION_MODELS``)."""
 
     names: tuple[str, ...]
-    bounds: Callable[[SearchConfig], tuple[tuple[float, float], ...]]
+    bounds: Callable[[ActionSettings], tuple[tuple[float, float], ...]]
 
 
 #: The action models: ``levy`` (the paper, Eqs. 11-13), ``direct`` (a turn from the heading and a step) and
@@ -57,7 +67,7 @@ def rescale(a: np.ndarray, bounds: tuple[float, float]) -> np.ndarray:
     return low + 0.5 * (np.asarray(a) + 1.0) * (high - low)
 
 
-def levy_parameters(actions: np.ndarray, config: SearchConfig) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def levy_parameters(actions: np.ndarray, config: ActionSettings) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(mu, alpha, beta) from a Levy action (..., 3) in [-1, 1]: the MCOTSK outputs after Tanh, rescaled."""
     return (
         rescale(actions[..., 0], config.mu_bounds),
@@ -87,7 +97,7 @@ def levy_step(mu: np.ndarray, rnd: np.ndarray, min_step: float, max_step: float)
 
 
 def decode(
-    actions: np.ndarray, heading: np.ndarray, upwind: np.ndarray, rnd: np.ndarray, config: SearchConfig
+    actions: np.ndarray, heading: np.ndarray, upwind: np.ndarray, rnd: np.ndarray, config: ActionSettings
 ) -> tuple[np.ndarray, np.ndarray]:
     """New heading and step length for actions (..., A) already clipped to [-1, 1].
 

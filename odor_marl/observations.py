@@ -24,15 +24,45 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import Protocol
 
 import numpy as np
 
 from odor_marl.actions import upwind_direction
+from odor_marl.plume.config import PlumeConfig
 
-if TYPE_CHECKING:
-    from odor_marl.config import SearchConfig
-    from odor_marl.core import SearchCore
+
+class FeatureSettings(Protocol):
+    """What the features read of an ``odor_marl.config.SearchConfig`` (typed structurally: the config checks its
+    ``observations`` against ``FEATURES``, so the two modules must not import each other)."""
+
+    observations: tuple[str, ...]
+    plume: PlumeConfig
+    reading_max: float
+    wind_max: float
+    n_neighbours: int
+    memory_horizon: float
+    memory_threshold: float
+    step_duration: float
+    trace_tau: float
+
+
+class RobotState(Protocol):
+    """The robots' state the features read and the memory features update: an ``odor_marl.core.SearchCore``
+    (arrays (B, N, ...); typed structurally, as the core builds on this module)."""
+
+    config: FeatureSettings
+    t: np.ndarray
+    pos: np.ndarray
+    heading: np.ndarray
+    reading: np.ndarray
+    prev_reading: np.ndarray
+    wind: np.ndarray
+    since: np.ndarray
+    travel: np.ndarray
+    travel_start: np.ndarray
+    trace: np.ndarray
+    obs_bounds: tuple[np.ndarray, np.ndarray]
 
 
 @dataclass(frozen=True)
@@ -43,13 +73,13 @@ class Feature:
     ``FEATURES``) follows; ``odour(name)``: whether a component comes from odour readings (``blind``
     observations replace those)."""
 
-    names: Callable[[SearchConfig], list[str]]
-    bounds: Callable[[SearchConfig], tuple[list[float], list[float]]]
-    value: Callable[[SearchCore, np.ndarray, bool], np.ndarray]
+    names: Callable[[FeatureSettings], list[str]]
+    bounds: Callable[[FeatureSettings], tuple[list[float], list[float]]]
+    value: Callable[[RobotState, np.ndarray, bool], np.ndarray]
     odour: Callable[[str], bool] = lambda name: False
 
 
-def _span(config: SearchConfig) -> float:
+def _span(config: FeatureSettings) -> float:
     p = config.plume
     return float(np.hypot(p.x_max - p.x_min, p.y_max - p.y_min))
 
@@ -58,7 +88,7 @@ def _pair(cos_sin: np.ndarray) -> np.ndarray:
     return np.stack([np.cos(cos_sin), np.sin(cos_sin)], axis=-1)
 
 
-def _since(core: SearchCore, reading: np.ndarray, blind: bool) -> np.ndarray:
+def _since(core: RobotState, reading: np.ndarray, blind: bool) -> np.ndarray:
     cfg = core.config
     start = np.minimum(core.t[:, None] * cfg.step_duration, cfg.memory_horizon) + 0.0 * reading
     return (start if blind else core.since)[..., None]
@@ -96,7 +126,7 @@ FEATURES: dict[str, Feature] = {
 }
 
 
-def feature_bounds(config: SearchConfig) -> tuple[np.ndarray, np.ndarray]:
+def feature_bounds(config: FeatureSettings) -> tuple[np.ndarray, np.ndarray]:
     """(low, high) float32 vectors of the concatenated observation."""
     bounds = [FEATURES[f].bounds(config) for f in config.observations]
     low = np.concatenate([b[0] for b in bounds]).astype(np.float32)
@@ -104,12 +134,12 @@ def feature_bounds(config: SearchConfig) -> tuple[np.ndarray, np.ndarray]:
     return low, high
 
 
-def feature_names(config: SearchConfig) -> tuple[str, ...]:
+def feature_names(config: FeatureSettings) -> tuple[str, ...]:
     """Names of the observation's components, in order (the paper's: ``("C_t", "dC_t")``)."""
     return tuple(name for f in config.observations for name in FEATURES[f].names(config))
 
 
-def odour_columns(config: SearchConfig) -> list[int]:
+def odour_columns(config: FeatureSettings) -> list[int]:
     """Indices of the observation's components that come from odour readings (C_t, dC_t, the neighbours' C
     and the memory features); ``blind`` observations replace them."""
     names = [(name, FEATURES[f].odour) for f in config.observations for name in FEATURES[f].names(config)]
@@ -122,7 +152,7 @@ def to_robot_frame(vec: np.ndarray, heading: np.ndarray) -> np.ndarray:
     return np.stack([c * vec[..., 0] + s * vec[..., 1], -s * vec[..., 0] + c * vec[..., 1]], axis=-1)
 
 
-def observe(core: SearchCore, blind: bool = False) -> np.ndarray:
+def observe(core: RobotState, blind: bool = False) -> np.ndarray:
     """(B, N, D) float32 observations of every robot, clipped to the bounds; ``blind``: as a robot that has
     never smelled anything would observe them."""
     reading = np.zeros_like(core.reading) if blind else core.reading
@@ -131,7 +161,7 @@ def observe(core: SearchCore, blind: bool = False) -> np.ndarray:
     return np.clip(np.concatenate(parts, axis=-1), low, high).astype(np.float32)
 
 
-def memory_update(core: SearchCore, moved: np.ndarray, upwind: np.ndarray, acted: np.ndarray) -> None:
+def memory_update(core: RobotState, moved: np.ndarray, upwind: np.ndarray, acted: np.ndarray) -> None:
     """Advance the memory features of the robots that ``acted`` (B, N) after a step: their move ``moved``
     (B, N, 2) (world frame, m) split along and across the ``upwind`` direction (B, N) they read before it,
     then the detection clock, the travel since the last detection and the trace from the new readings."""
@@ -148,14 +178,14 @@ def memory_update(core: SearchCore, moved: np.ndarray, upwind: np.ndarray, acted
     core.trace = np.where(acted, decay * core.trace + (1.0 - decay) * core.reading, core.trace)
 
 
-def memory_start(core: SearchCore, rows: np.ndarray) -> None:
+def memory_start(core: RobotState, rows: np.ndarray) -> None:
     """The memory features of robots starting in worlds ``rows``: the clock and travel at 0, the trace at the
     first reading."""
     core.since[rows], core.travel[rows], core.travel_start[rows] = 0.0, 0.0, 0.0
     core.trace[rows] = core.reading[rows]
 
 
-def _neighbours(core: SearchCore, reading: np.ndarray) -> np.ndarray:
+def _neighbours(core: RobotState, reading: np.ndarray) -> np.ndarray:
     """(B, N, 3k): the k nearest other robots' offsets (robot frame) and readings, nearest first."""
     k = core.config.n_neighbours
     offset = core.pos[:, None, :, :] - core.pos[:, :, None, :]  # (B, N, N, 2): from robot i to robot j

@@ -33,8 +33,7 @@ from tqdm.auto import tqdm
 
 from odor_marl.checks import check_int, check_number
 from odor_marl.io import write_json
-from odor_marl.plume.config import PlumeConfig, steps
-from odor_marl.plume.factory import bank_folder
+from odor_marl.plume.config import PlumeConfig, bank_folder, steps
 from odor_marl.plume.filament import MAX_SEED, FilamentPlume, PuffQueries, world_seeds
 from odor_marl.plume.puffs import PuffSet
 from odor_marl.plume.recorded import RecordedPlume

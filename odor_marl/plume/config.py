@@ -12,6 +12,7 @@ from __future__ import annotations
 import json
 import math
 from dataclasses import dataclass, field, fields
+from pathlib import Path
 
 import numpy as np
 from scipy.linalg import solve_discrete_lyapunov
@@ -21,6 +22,17 @@ from odor_marl.checks import check_bool, check_choice, check_int, check_number, 
 NOISE_INTEGRATIONS = ("dt", "sqrt_dt")
 #: Coordinates and spans of the area stay within +-10 km (m).
 AREA_LIMIT = 1e4
+
+#: ``PlumeConfig.model`` of a plume bank: "bank:PATH".
+BANK_PREFIX = "bank:"
+
+
+def bank_folder(model: str) -> Path:
+    """The folder a ``"bank:PATH"`` model string names."""
+    if not model.startswith(BANK_PREFIX) or not model[len(BANK_PREFIX) :].strip():
+        raise ValueError(f"plume model = {model!r}: a bank is named 'bank:PATH' with PATH its folder")
+    return Path(model[len(BANK_PREFIX) :]).expanduser()
+
 
 
 @dataclass(frozen=True)

@@ -12,9 +12,8 @@ also take the episode's length (``n_intervals`` steps of ``interval`` s).
 from __future__ import annotations
 
 import importlib
-from pathlib import Path
 
-from odor_marl.plume.config import PlumeConfig
+from odor_marl.plume.config import BANK_PREFIX, PlumeConfig, bank_folder
 from odor_marl.plume.protocol import PlumeModel
 
 #: The built-in models by name, imported when first named (a config is checked without loading the kernels).
@@ -23,17 +22,6 @@ _BUILTIN = {"filament": ("odor_marl.plume.filament", "FilamentPlume"),
             "recorded": ("odor_marl.plume.recorded", "RecordedPlume")}  # fmt: skip
 _MODELS: dict[str, type] = {}  # registered in code (register_plume)
 _imports = {"allowed": False}
-#: ``PlumeConfig.model`` of a plume bank: "bank:PATH".
-BANK_PREFIX = "bank:"
-
-
-def bank_folder(model: str) -> Path:
-    """The folder a ``"bank:PATH"`` model string names."""
-    if not model.startswith(BANK_PREFIX) or not model[len(BANK_PREFIX) :].strip():
-        raise ValueError(f"plume model = {model!r}: a bank is named 'bank:PATH' with PATH its folder")
-    return Path(model[len(BANK_PREFIX) :]).expanduser()
-
-
 def check_model(model: str) -> None:
     """Refuse a ``PlumeConfig.model`` string that names no model, without loading a built-in one (a config is
     checked before the compiled kernels load)."""
