@@ -34,17 +34,25 @@ from baselines import FuzzyLevyTaxis, SurgeCast
 from baselines.infotaxis import Infotaxis
 from experiments import tuning
 from experiments.benchmark_report import task_picture, write_report
-from experiments.judging import BLIND, blind_policies, ceiling, masked, odour_share, search_blind
-from experiments.reproduce import Stage
+from experiments.cache import cached_unit
+from experiments.judging import (
+    BLIND,
+    blind_policies,
+    ceiling,
+    judge_odour,
+    masked,
+    odour_share,
+    search_blind,
+    with_masked_twins,
+)
 from experiments.units import BACKENDS, run_units
 from odor_marl import numerics
 from odor_marl.checks import check_choice, check_int, check_number, coerce_numbers
 from odor_marl.config import SearchConfig, make_config
-from odor_marl.controllers import Controller, OdourBlind
+from odor_marl.controllers import Controller
 from odor_marl.evaluation import Trials, evaluate, record_batches, wilson_interval
 from odor_marl.io import write_json
 from odor_marl.likelihood import DetectionMap, stored_detection_map
-from odor_marl.observations import odour_columns
 from odor_marl.seeds import BENCHMARK_FIRST, CALIBRATION_FIRST, VALIDATION_FIRST
 from odor_marl.tasks import TASKS, Task, task
 
@@ -144,11 +152,11 @@ def judge(raw: dict[str, Trials], cfg: BenchmarkConfig) -> dict:
             "overhead_median": float(np.median(t.overhead[t.success])) if steps.size else None,
             **odour_share(t.success, blind.success), "outcomes": t.success.astype(int).tolist(),
         }  # fmt: skip
-    blind = {m: rows[m]["success"] for m in BLIND} | {masked(m): rows[m]["masked_success"] for m in ODOUR}
+    _, strict = judge_odour({m: t.success for m, t in raw.items()}, ODOUR, BLIND)
     best = max(ODOUR, key=lambda m: rows[m]["success"])
-    strict = ceiling(blind)
     rules = {"ceiling": strict["success"] <= cfg.ceiling_max, "odour": rows[best]["success"] >= cfg.odour_min}
-    return {"policies": rows, "blind_ceiling": strict, "named_blind_ceiling": ceiling({m: blind[m] for m in BLIND}),
+    named = ceiling({m: rows[m]["success"] for m in BLIND})
+    return {"policies": rows, "blind_ceiling": strict, "named_blind_ceiling": named,
             "best_odour": {"policy": best, "success": rows[best]["success"]}, "rules": rules}  # fmt: skip
 
 
@@ -159,8 +167,7 @@ def evaluate_task(spec: Task, config: SearchConfig, cfg: BenchmarkConfig, detect
     began = time.perf_counter()
     tuned = calibrate(config, cfg, detection)
     policies = policies_from(config, tuned, detection)
-    columns = odour_columns(config)
-    everything = {**policies, **{masked(m): OdourBlind(c, columns) for m, c in policies.items()}}
+    everything = with_masked_twins(policies, config)
     _, raw = evaluate(everything, config, cfg.test_trials, 0, progress=False)
     unit = {"task": spec.name, "why": spec.why, "reference": spec.reference, "n_robots": config.n_robots,
             "n_sources": config.plume.n_sources, "tuned": tuned, **judge(raw, cfg),
@@ -180,13 +187,7 @@ def run_task(out: str, cfg: BenchmarkConfig, name: str) -> dict:
     settings = json.loads(json.dumps({"benchmark": {**asdict(cfg), "tasks": None, "backend": None, "address": None},
                                       "task": name, "test_env": config.to_dict(), "detection": detection.world,
                                       "teacher": FuzzyLevyTaxis().to_dict()}))  # fmt: skip
-    stage = Stage(folder, settings, ["unit.json"])
-    if stage.done:
-        return json.loads((folder / "unit.json").read_text())
-    unit = evaluate_task(spec, config, cfg, detection, folder / f"{name}.png")
-    write_json(folder / "unit.json", unit)
-    stage.finish()
-    return json.loads((folder / "unit.json").read_text())
+    return cached_unit(folder, settings, lambda: evaluate_task(spec, config, cfg, detection, folder / f"{name}.png"))
 
 
 def benchmark(out: str | Path, cfg: BenchmarkConfig, log=print) -> dict:

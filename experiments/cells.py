@@ -13,13 +13,12 @@ from pathlib import Path
 import numpy as np
 from tqdm.auto import tqdm
 
-from experiments.judging import BLIND, ceiling, masked, odour_share
+from experiments.judging import BLIND, judge_odour, with_masked_twins
 from odor_marl import numerics
 from odor_marl.config import SearchConfig
-from odor_marl.controllers import Controller, OdourBlind
+from odor_marl.controllers import Controller
 from odor_marl.evaluation import record_batches, run_trials, wilson_interval
 from odor_marl.io import write_json
-from odor_marl.observations import odour_columns
 
 #: Where the wind direction is measured (m): the middle of the 20 m the robots travel upwind.
 WIND_PROBE = (15.0, 0.0)
@@ -43,8 +42,7 @@ def evaluate_cell(config: SearchConfig, policies: dict[str, Controller], trials:
     per-trial outcomes (for paired tests across cells), its odour share (against itself with its readings
     masked, McNemar; ``experiments.judging``); the cell's blind ceiling (the best of Straight and Upwind where
     they are among the policies, and every masked twin); and the wind-direction std over all trials and steps."""
-    columns = odour_columns(config)
-    runs = {**policies, **{masked(n): OdourBlind(c, columns) for n, c in policies.items()}}
+    runs = with_masked_twins(policies, config)
     success = {name: [] for name in runs}
     directions = []
     for start, plume in record_batches(config, trials, first_trial):
@@ -54,14 +52,11 @@ def evaluate_cell(config: SearchConfig, policies: dict[str, Controller], trials:
         directions.append(wind_directions(plume, config))
     out = {"trials": trials, "wind_dir_std_deg": float(np.concatenate(directions, axis=1).std()), "policies": {}}
     wins = {name: np.concatenate(parts) for name, parts in success.items()}
+    shares, out["blind_ceiling"] = judge_odour(wins, policies, [n for n in policies if n in BLIND])
     for name in policies:
         ci = wilson_interval(int(wins[name].sum()), trials)
         out["policies"][name] = {"success_rate": float(wins[name].mean()), "success_ci": ci,
-                                 "outcomes": wins[name].astype(int).tolist(),
-                                 **odour_share(wins[name], wins[masked(name)])}  # fmt: skip
-    blind = {n: float(wins[n].mean()) for n in policies if n in BLIND} | {masked(n): float(wins[masked(n)].mean())
-                                                                          for n in policies}  # fmt: skip
-    out["blind_ceiling"] = ceiling(blind)
+                                 "outcomes": wins[name].astype(int).tolist(), **shares[name]}  # fmt: skip
     return out
 
 

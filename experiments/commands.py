@@ -19,11 +19,9 @@ from mcofis.rules import format_rules, loss_response
 from mcofis.supervised import train_supervised
 from odor_marl import numerics
 from odor_marl.checks import did_you_mean
-from odor_marl.controllers import OdourBlind
 from odor_marl.datasets import collect_pairs, save_pairs
 from odor_marl.evaluation import evaluate, median_success_trial, paired_test, record_plume, save_results
 from odor_marl.io import write_json
-from odor_marl.observations import odour_columns
 from odor_marl.seeds import BENCHMARK_FIRST
 
 
@@ -102,7 +100,7 @@ def policy(name: str):
 
 
 def evaluate_command(args: argparse.Namespace) -> int:
-    from experiments.judging import BLIND, blind_policies, cached_blind_search, ceiling, masked, odour_share
+    from experiments.judging import BLIND, blind_policies, cached_blind_search, ceiling, judge_odour, with_masked_twins
 
     config = _search(args)
     policies = {name: policy(name) for name in args.policies}
@@ -119,18 +117,13 @@ def evaluate_command(args: argparse.Namespace) -> int:
     t_search = time.perf_counter() - t0
     plume = record_plume(config, args.trials, args.seed)
     t_plume = time.perf_counter() - t0 - t_search
-    columns = odour_columns(config)
-    everything = {**policies, **{masked(n): OdourBlind(c, columns) for n, c in policies.items()},
-                  **{n: c for n, c in blind.items() if n not in policies}}  # fmt: skip
+    everything = {**with_masked_twins(policies, config), **{n: c for n, c in blind.items() if n not in policies}}
     results, raw = evaluate(everything, config, args.trials, args.seed, record=True, plume=plume)
     print(f"blind policies chosen in {t_search:.1f} s, plume recorded in {t_plume:.1f} s, then "
           f"{(time.perf_counter() - t0 - t_search - t_plume) / len(raw):.2f} s per policy")  # fmt: skip
     print(f"{args.trials} trials per policy on {args.config}, seeds {args.seed}..{args.seed + args.trials - 1}: "
           f"{time.perf_counter() - t0:.1f} s")  # fmt: skip
-    shares = {n: odour_share(raw[n].success, raw[masked(n)].success) for n in policies}
-    blind_rates = {n: results[n]["success_rate"] for n in blind} | {masked(n): s["masked_success"]
-                                                                     for n, s in shares.items()}  # fmt: skip
-    top = ceiling(blind_rates)
+    shares, top = judge_odour({n: t.success for n, t in raw.items()}, policies, blind)
     print("| policy | success (95 % CI) | steps, median [q1, q3] | distance overhead, median [q1, q3] | masked success "
           "| odour share, McNemar p |")  # fmt: skip
     print("|---|---|---|---|---|---|")

@@ -14,6 +14,7 @@
 from __future__ import annotations
 
 import json
+from collections.abc import Iterable
 from pathlib import Path
 
 import numpy as np
@@ -21,9 +22,10 @@ import numpy as np
 from baselines import Straight, Upwind
 from experiments import tuning
 from odor_marl.config import SearchConfig
-from odor_marl.controllers import Controller
+from odor_marl.controllers import Controller, OdourBlind
 from odor_marl.evaluation import mcnemar, record_batches
 from odor_marl.io import write_json
+from odor_marl.observations import odour_columns
 from odor_marl.seeds import BENCHMARK_FIRST
 
 #: The blind policies' names, in report order.
@@ -82,3 +84,19 @@ def ceiling(blind_success: dict[str, float]) -> dict:
     """The best of the blind policies' success rates: {"policy", "success"}."""
     best = max(blind_success, key=blind_success.get)
     return {"policy": best, "success": float(blind_success[best])}
+
+
+def with_masked_twins(policies: dict[str, Controller], config: SearchConfig) -> dict[str, Controller]:
+    """The policies, then each one's masked twin (``masked(name)``: the policy with its odour readings replaced by
+    a never-smelling robot's, ``OdourBlind``), to run on the same trials."""
+    columns = odour_columns(config)
+    return {**policies, **{masked(name): OdourBlind(c, columns) for name, c in policies.items()}}
+
+
+def judge_odour(success: dict[str, np.ndarray], policies: Iterable[str], blind: Iterable[str]) -> tuple[dict, dict]:
+    """The judged evaluation of every report: per policy its odour share against its masked twin on the same
+    trials (``success``: per-trial outcomes by name, twins included), and the blind ceiling, the best of the
+    ``blind`` policies and of every policy's masked twin."""
+    shares = {name: odour_share(success[name], success[masked(name)]) for name in policies}
+    rates = {name: float(np.mean(success[name])) for name in blind}
+    return shares, ceiling(rates | {masked(name): s["masked_success"] for name, s in shares.items()})

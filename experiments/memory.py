@@ -31,9 +31,9 @@ import torch
 
 from baselines.surge_cast import MemorySurgeCast
 from experiments import tuning
+from experiments.cache import cached_unit
 from experiments.ceiling import ParameterVector
-from experiments.judging import masked
-from experiments.reproduce import Stage
+from experiments.judging import with_masked_twins
 from experiments.search import Scorer, generation
 from experiments.training import method_file
 from experiments.units import BACKENDS, run_units
@@ -46,11 +46,10 @@ from odor_marl import numerics
 from odor_marl.actions import ACTION_MODELS
 from odor_marl.checks import check_choice, check_int, coerce_numbers
 from odor_marl.config import SearchConfig, make_config
-from odor_marl.controllers import OdourBlind
 from odor_marl.datasets import collect_pairs
 from odor_marl.evaluation import evaluate, record_batches
 from odor_marl.io import write_json
-from odor_marl.observations import feature_names, odour_columns
+from odor_marl.observations import feature_names
 from odor_marl.seeds import BENCHMARK_FIRST, CALIBRATION_FIRST
 from odor_marl.tasks import TASKS, task
 
@@ -227,29 +226,27 @@ def run_unit(out: str, cfg: MemoryConfig, name: str, seed: int) -> dict:
                                                  "address": None, "benchmark": None}, "task": name, "seed": seed,
                                       "teacher": tuned, "train_env": train_env.to_dict(),
                                       "test_env": test.to_dict()}))  # fmt: skip
-    stage = Stage(folder, settings, ["unit.json"])
-    if stage.done:
-        return json.loads((folder / "unit.json").read_text())
-    began = time.perf_counter()
-    teacher = teacher_of(train_env, tuned)
-    pairs = collect_pairs(teacher, train_env, cfg.teacher_trials, seed * cfg.teacher_trials)
-    clone, history = train_supervised(pairs["state"], pairs["action"], actor_config(train_env, cfg.n_rules),
-                                      SupervisedConfig(seed=seed))  # fmt: skip
-    actors, cem_history = arms(clone, train_env, test, cfg, seed)
-    for arm, actor in actors.items():
-        actor.save(folder / "actors" / f"{method_file(arm)}.pt")
-    policies = {"teacher": teacher_of(test, tuned), **{arm: ActorController(a) for arm, a in actors.items()}}
-    columns = odour_columns(test)
-    everything = {**policies, **{masked(p): OdourBlind(c, columns) for p, c in policies.items()}}
-    results, raw = evaluate(everything, test, cfg.test_trials, 0, progress=False)
-    unit = {"task": name, "seed": seed, "teacher": tuned, "pairs": int(len(pairs["state"])),
-            "bc_epochs": len(history["train"]), "cem_history": cem_history,
-            "success": {p: results[p]["success_rate"] for p in everything},
-            "outcomes": {p: t.success.astype(int).tolist() for p, t in raw.items()},
-            "seconds": time.perf_counter() - began}  # fmt: skip
-    write_json(folder / "unit.json", unit)
-    stage.finish()
-    return json.loads((folder / "unit.json").read_text())
+
+    def compute() -> dict:
+        began = time.perf_counter()
+        teacher = teacher_of(train_env, tuned)
+        pairs = collect_pairs(teacher, train_env, cfg.teacher_trials, seed * cfg.teacher_trials)
+        clone, history = train_supervised(pairs["state"], pairs["action"], actor_config(train_env, cfg.n_rules),
+                                          SupervisedConfig(seed=seed))  # fmt: skip
+        actors, cem_history = arms(clone, train_env, test, cfg, seed)
+        for arm, actor in actors.items():
+            actor.save(folder / "actors" / f"{method_file(arm)}.pt")
+        policies = {"teacher": teacher_of(test, tuned), **{arm: ActorController(a) for arm, a in actors.items()}}
+        everything = with_masked_twins(policies, test)
+        results, raw = evaluate(everything, test, cfg.test_trials, 0, progress=False)
+        unit = {"task": name, "seed": seed, "teacher": tuned, "pairs": int(len(pairs["state"])),
+                "bc_epochs": len(history["train"]), "cem_history": cem_history,
+                "success": {p: results[p]["success_rate"] for p in everything},
+                "outcomes": {p: t.success.astype(int).tolist() for p, t in raw.items()},
+                "seconds": time.perf_counter() - began}  # fmt: skip
+        return unit
+
+    return cached_unit(folder, settings, compute)
 
 
 def memory_study(out: str | Path, cfg: MemoryConfig, log=print) -> dict:

@@ -21,8 +21,8 @@ from pathlib import Path
 
 from baselines import CONTROLLERS, FuzzyLevyTaxis
 from experiments import units as units_
-from experiments.judging import BLIND, ceiling, masked, odour_share
-from experiments.reproduce import Stage
+from experiments.cache import cached_unit
+from experiments.judging import BLIND, judge_odour, with_masked_twins
 from experiments.settings import Tree, to_dict
 from experiments.training import initial_actor, method_file
 from mcofis.config import DDPGConfig, SupervisedConfig, TrainConfig
@@ -32,11 +32,9 @@ from mcofis.trainer import Trainer
 from odor_marl import numerics
 from odor_marl.checks import check_choice, check_int, coerce_numbers
 from odor_marl.config import SearchConfig, make_config
-from odor_marl.controllers import OdourBlind
 from odor_marl.datasets import collect_pairs
 from odor_marl.evaluation import evaluate
 from odor_marl.io import write_json
-from odor_marl.observations import odour_columns
 
 LAYOUTS = {1: ((5.0, 0.0),), 2: ((5.0, -3.0), (5.0, 3.0)), 3: ((5.0, -5.0), (5.0, 0.0), (5.0, 5.0))}
 BASELINES = ("teacher", "upwind", "straight", "surge_cast")
@@ -99,41 +97,38 @@ def run_unit(out: str, cfg: MultiConfig, ddpg: DDPGConfig, n: int, k: int, seed:
                                                 "address": None}, "ddpg": asdict(ddpg), "seed": seed,
                                       "train_env": train_env.to_dict(), "test_env": test_env.to_dict(),
                                       "teacher": FuzzyLevyTaxis().to_dict(), "judged": True}))  # fmt: skip
-    stage = Stage(folder, settings, ["unit.json"])
-    if stage.done:
-        return json.loads((folder / "unit.json").read_text())
-    began = time.perf_counter()
-    pairs = collect_pairs(FuzzyLevyTaxis(), train_env, cfg.teacher_trials, seed * cfg.teacher_trials)
-    clone, _ = train_supervised(pairs["state"], pairs["action"], config=SupervisedConfig(seed=seed))
-    policies = {m: CONTROLLERS[m]() for m in BASELINES if m in cfg.methods}
-    if "bc" in cfg.methods:
-        policies["bc"] = ActorController(clone)
-    for method, (start, algorithm, sharing) in TRAINED.items():
-        if method in cfg.methods:
-            actor = clone if start == "bc" else initial_actor(None)
-            train = TrainConfig(episodes=cfg.episodes, snapshot_every=cfg.episodes, sharing=sharing,
-                                worlds=cfg.worlds, updates_per_step=cfg.updates_per_step, seed=seed,
-                                algorithm=algorithm)  # fmt: skip
-            trainer = Trainer(actor, train_env, ddpg, train)
-            while trainer.episode < cfg.episodes:
-                trainer.run_episodes()
-            actors = trainer.actors()
-            for i, trained in enumerate(actors):
-                trained.save(folder / "actors" / f"{method_file(method)}_{i}.pt")
-            policies[method] = ActorController(actors if len(actors) > 1 else actors[0])
-    columns = odour_columns(test_env)
-    everything = {**policies, **{masked(m): OdourBlind(c, columns) for m, c in policies.items()}}
-    results, raw = evaluate(everything, test_env, cfg.test_trials, seed * cfg.test_trials, progress=False)
-    shares = {m: odour_share(raw[m].success, raw[masked(m)].success) for m in policies}
-    blind = {m: results[m]["success_rate"] for m in policies if m in BLIND} | {masked(m): s["masked_success"]
-                                                                               for m, s in shares.items()}  # fmt: skip
-    unit = {"metrics": {m: results[m] for m in policies},
-            "outcomes": {m: raw[m].success.astype(int).tolist() for m in policies}, "odour_share": shares,
-            "blind_ceiling": ceiling(blind), "teacher_pairs": int(len(pairs["step"])),
-            "seconds": time.perf_counter() - began}  # fmt: skip
-    write_json(folder / "unit.json", unit)
-    stage.finish()
-    return json.loads((folder / "unit.json").read_text())  # the same plain data a cached unit gives
+
+    def compute() -> dict:
+        began = time.perf_counter()
+        pairs = collect_pairs(FuzzyLevyTaxis(), train_env, cfg.teacher_trials, seed * cfg.teacher_trials)
+        clone, _ = train_supervised(pairs["state"], pairs["action"], config=SupervisedConfig(seed=seed))
+        policies = {m: CONTROLLERS[m]() for m in BASELINES if m in cfg.methods}
+        if "bc" in cfg.methods:
+            policies["bc"] = ActorController(clone)
+        for method, (start, algorithm, sharing) in TRAINED.items():
+            if method in cfg.methods:
+                actor = clone if start == "bc" else initial_actor(None)
+                train = TrainConfig(episodes=cfg.episodes, snapshot_every=cfg.episodes, sharing=sharing,
+                                    worlds=cfg.worlds, updates_per_step=cfg.updates_per_step, seed=seed,
+                                    algorithm=algorithm)  # fmt: skip
+                trainer = Trainer(actor, train_env, ddpg, train)
+                while trainer.episode < cfg.episodes:
+                    trainer.run_episodes()
+                actors = trainer.actors()
+                for i, trained in enumerate(actors):
+                    trained.save(folder / "actors" / f"{method_file(method)}_{i}.pt")
+                policies[method] = ActorController(actors if len(actors) > 1 else actors[0])
+        everything = with_masked_twins(policies, test_env)
+        results, raw = evaluate(everything, test_env, cfg.test_trials, seed * cfg.test_trials, progress=False)
+        shares, blind_ceiling = judge_odour({m: t.success for m, t in raw.items()}, policies,
+                                            [m for m in policies if m in BLIND])  # fmt: skip
+        unit = {"metrics": {m: results[m] for m in policies},
+                "outcomes": {m: raw[m].success.astype(int).tolist() for m in policies}, "odour_share": shares,
+                "blind_ceiling": blind_ceiling, "teacher_pairs": int(len(pairs["step"])),
+                "seconds": time.perf_counter() - began}  # fmt: skip
+        return unit
+
+    return cached_unit(folder, settings, compute)
 
 
 def load_policy(folder: Path, method: str):

@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from baselines import FuzzyLevyTaxis, Straight, Upwind
+from experiments.cache import Stage
 from experiments.figures import plot_comparison, plot_diagnostics, plot_learning_curve, plot_trajectory
 from experiments.judging import blind_policies, cached_blind_search
 from experiments.protocol import WORLDS, ReproduceConfig, default_tree
@@ -67,24 +68,6 @@ def arm_labels(tree: Tree) -> dict[str, str]:
 def snapshot_episodes(train: TrainConfig) -> list[int]:
     """The episodes at which the trainer saves actor snapshots: every ``snapshot_every`` and the last."""
     return sorted(set(range(0, train.episodes + 1, train.snapshot_every)) | {train.episodes})
-
-
-class Stage:
-    """One cached stage of one seed: done when ``stage.json`` holds these settings (and the numeric code
-    paths, ``odor_marl.numerics``) and the outputs exist."""
-
-    def __init__(self, folder: Path, settings: dict, outputs: list[str]) -> None:
-        self.settings = json.loads(json.dumps({**settings, "numerics": numerics.record()}))
-        self.folder, self.outputs = folder, outputs
-
-    @property
-    def done(self) -> bool:
-        marker = self.folder / "stage.json"
-        same = marker.exists() and json.loads(marker.read_text()) == self.settings
-        return same and all((self.folder / o).exists() for o in self.outputs)
-
-    def finish(self) -> None:
-        write_json(self.folder / "stage.json", self.settings)
 
 
 ARMS = ("supervised_rl", "rl_only")  # supervised + RL (from the clone) and RL only (from the grid)
@@ -257,4 +240,4 @@ def reproduce(out: str | Path, seeds: int = 1, tree: Tree | None = None, log: Ca
     return out / "report.md"
 
 
-__all__ = ["WORLDS", "ReproduceConfig", "Stage", "arm_labels", "default_tree", "envs", "reproduce", "run_seeds"]
+__all__ = ["WORLDS", "ReproduceConfig", "arm_labels", "default_tree", "envs", "reproduce", "run_seeds"]

@@ -20,6 +20,7 @@ action bounds. Options, each off by a flag so that the plain Eqs. 1-5 model is o
 
 from __future__ import annotations
 
+import copy
 from dataclasses import asdict
 from pathlib import Path
 
@@ -194,5 +195,15 @@ class MCOTSK(nn.Module):
 
 def save_actor(path: str | Path, config: MCOTSKConfig, state_dict: dict) -> Path:
     """Write an actor file (what ``MCOTSK.load`` reads) from a config and weights, atomically, without
-    building a model (so no random number is drawn)."""
-    return save_tensors(path, ACTOR_FILE, ACTOR_VERSION, {"config": asdict(config), "state_dict": state_dict})
+    building a model (so no random number is drawn). A tensor on storage that holds more than this actor's tensors
+    on it is written as a copy: a trainer's actors are views into storage that all its runs share
+    (``mcofis.algorithms.stacking``), which would go in whole."""
+    mine: dict[int, int] = {}
+    for tensor in state_dict.values():
+        key = tensor.untyped_storage().data_ptr()
+        mine[key] = mine.get(key, 0) + tensor.numel() * tensor.element_size()
+    own = copy.copy(state_dict)  # the same mapping type, with a state dict's metadata
+    for name, tensor in own.items():
+        if tensor.untyped_storage().nbytes() > mine[tensor.untyped_storage().data_ptr()]:
+            own[name] = tensor.detach().clone()
+    return save_tensors(path, ACTOR_FILE, ACTOR_VERSION, {"config": asdict(config), "state_dict": own})

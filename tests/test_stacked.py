@@ -203,3 +203,14 @@ def test_runs_trained_together_differ_in_their_seed_only():
     with pytest.raises(ValueError, match="seed only"):
         Trainer([_actor(0), _actor(1)], search, None, [TrainConfig(seed=0), TrainConfig(seed=1, worlds=2,
                                                                                              episodes=2)])  # fmt: skip
+
+
+def test_a_saved_actor_of_a_stacked_run_holds_its_own_weights_only(tmp_path):
+    """The members' networks are views into one storage of every run; an actor file takes a copy of its own."""
+    configs = [TrainConfig(seed=s, episodes=1) for s in range(3)]
+    trainer = Trainer([_actor(c.seed) for c in configs], make_config("paper", max_steps=5), None, configs)
+    trainer.actors(1)[0].save(tmp_path / "run1.pt")
+    _actor(1).save(tmp_path / "lone.pt")  # a name as long: the zip records it
+    assert (tmp_path / "run1.pt").stat().st_size == (tmp_path / "lone.pt").stat().st_size
+    saved = MCOTSK.load(tmp_path / "run1.pt").state_dict()
+    assert _states_equal(dict(saved), dict(trainer.actors(1)[0].state_dict()))

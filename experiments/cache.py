@@ -1,0 +1,41 @@
+"""The studies' one cache: a stage of work is done when its folder's ``stage.json`` holds the settings it was made
+with (and the numeric code paths, ``odor_marl.numerics``) and its outputs exist, so a study resumes where it
+stopped and recomputes whatever its settings changed. ``cached_unit``: a study unit's plain-data result
+(``unit.json``), computed once per settings."""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable
+from pathlib import Path
+
+from odor_marl import numerics
+from odor_marl.io import write_json
+
+
+class Stage:
+    """One cached stage: done when ``stage.json`` holds these settings (and the numeric code paths) and the outputs
+    exist; ``finish`` marks it done (after its outputs are written)."""
+
+    def __init__(self, folder: Path, settings: dict, outputs: list[str]) -> None:
+        self.settings = json.loads(json.dumps({**settings, "numerics": numerics.record()}))
+        self.folder, self.outputs = folder, outputs
+
+    @property
+    def done(self) -> bool:
+        marker = self.folder / "stage.json"
+        same = marker.exists() and json.loads(marker.read_text()) == self.settings
+        return same and all((self.folder / o).exists() for o in self.outputs)
+
+    def finish(self) -> None:
+        write_json(self.folder / "stage.json", self.settings)
+
+
+def cached_unit(folder: Path, settings: dict, compute: Callable[[], dict]) -> dict:
+    """The unit's result in ``folder/unit.json`` if made with ``settings``, else ``compute()`` written there (files it
+    writes beside go in ``folder`` too); the same plain data (what JSON keeps) either way."""
+    stage = Stage(folder, settings, ["unit.json"])
+    if not stage.done:
+        write_json(folder / "unit.json", compute())
+        stage.finish()
+    return json.loads((folder / "unit.json").read_text())
