@@ -12,6 +12,8 @@ t-tests over seeds).
 from __future__ import annotations
 
 import json
+import time
+from argparse import Namespace
 from collections.abc import Callable
 from dataclasses import asdict
 from pathlib import Path
@@ -22,6 +24,7 @@ from experiments.protocol import AblationConfig, default_tree
 from experiments.report import over_seeds, paired_over_seeds
 from experiments.reproduce import reproduce
 from experiments.settings import apply
+from experiments.study import study_tree
 from experiments.units import Shared, run_units
 from experiments.variants import VARIANTS
 from odor_marl.io import atomic_path, write_json
@@ -106,6 +109,14 @@ def table(rows: dict, cfg: AblationConfig) -> str:
                  "actors with their readings masked (pooled trials). Stable: no seed ends more than 5 points below "
                  "its clone. Helps: stable, and above the clone and Upwind with p < 0.05.")  # fmt: skip
     return "\n".join(lines) + "\n"
+
+
+def run_study(args: Namespace) -> str:
+    """``odor-marl study ablations``: every variant into its folder; its Markdown table."""
+    tree, out = study_tree(args, {"ablations": AblationConfig()})
+    t0 = time.perf_counter()
+    ablations(out, tree["ablations"])
+    return (Path(out) / "ablations.md").read_text() + f"\ndone in {time.perf_counter() - t0:.0f} s -> {out}"
 
 
 __all__ = ["AblationConfig", "ablations", "compare", "folder_name", "table"]

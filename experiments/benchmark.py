@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import json
 import time
+from argparse import Namespace
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -45,6 +46,7 @@ from experiments.judging import (
     search_blind,
     with_masked_twins,
 )
+from experiments.study import study_tree
 from experiments.units import BACKENDS, run_units
 from odor_marl import numerics
 from odor_marl.checks import check_choice, check_int, check_number, coerce_numbers
@@ -201,3 +203,14 @@ def benchmark(out: str | Path, cfg: BenchmarkConfig, log=print) -> dict:
     write_json(out / "benchmark.json", result)
     write_report(out, result)
     return result
+
+
+def run_study(args: Namespace) -> str:
+    """``odor-marl benchmark``: every task into its folder; the summary table."""
+    from experiments.benchmark_report import summary_table
+
+    tree, out = study_tree(args, {"benchmark": BenchmarkConfig()}, QUICK)
+    t0 = time.perf_counter()
+    result = benchmark(out, tree["benchmark"])
+    seconds = time.perf_counter() - t0
+    return summary_table(result) + f"\n{len(result['tasks'])} tasks in {seconds:.0f} s -> {out}/benchmark.md"

@@ -11,6 +11,7 @@ rates (isotonic regression) and interpolates the gain where it crosses the targe
 
 from __future__ import annotations
 
+from argparse import Namespace
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -19,6 +20,7 @@ from scipy.optimize import isotonic_regression
 
 from baselines import CONTROLLERS
 from experiments.cells import run_cells
+from experiments.study import study_tree
 from odor_marl.checks import check_int, check_number, coerce_numbers
 from odor_marl.config import make_config
 from odor_marl.io import write_json
@@ -79,3 +81,21 @@ def calibrate(out: str | Path, cfg: CalibrateConfig, progress: bool = True) -> d
               "calibrated_noise_gain": None if gain is None else round(gain, 1)}  # fmt: skip
     write_json(out / "calibration.json", result)
     return result
+
+
+def run_study(args: Namespace) -> str:
+    """``odor-marl study calibrate``: the calibration into its folder; its table."""
+    tree, out = study_tree(args, {"calibrate": CalibrateConfig()})
+    cfg = tree["calibrate"]
+    result = calibrate(out, cfg)
+    lines = ["| noise gain | wind direction std (deg) | teacher success (Wilson 95 % CI) |", "|---|---|---|"]
+    for r in result["rows"]:
+        lo, hi = r["success_ci"]
+        lines.append(f"| {r['noise_gain']:g} | {r['wind_dir_std_deg']:.1f} | {r['success_rate']:.1%} "
+                     f"({lo:.1%}-{hi:.1%}) |")  # fmt: skip
+    gain = result["calibrated_noise_gain"]
+    if gain is not None:
+        lines.append(f"{cfg.controller} reaches {cfg.target:.0%} at noise gain {result['crossing']:.3g} -> {gain}")
+    else:
+        lines.append(f"the fitted success never crosses {cfg.target:.0%} on this grid")
+    return "\n".join([*lines, f"wrote {out}/calibration.json"])

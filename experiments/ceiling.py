@@ -12,6 +12,8 @@ on the same trials. A search finds a lower bound of the ceiling, not the ceiling
 from __future__ import annotations
 
 import json
+import time
+from argparse import Namespace
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -21,6 +23,7 @@ from tqdm.auto import tqdm
 
 from baselines import FuzzyLevyTaxis, Straight, Upwind
 from experiments.search import Scorer, generation, teacher_from_vector, teacher_start
+from experiments.study import study_tree
 from mcofis.config import SupervisedConfig
 from mcofis.controller import ActorController
 from mcofis.model import MCOTSK
@@ -125,3 +128,18 @@ def ceiling(out: str | Path, cfg: CeilingConfig) -> dict:
     result = {"config": asdict(cfg), "held_out_trials": n, "references": refs, "searches": found}
     write_json(out / "ceiling.json", result)
     return result
+
+
+def run_study(args: Namespace) -> str:
+    """``odor-marl study ceiling``: the searches into its folder; their table."""
+    tree, out = study_tree(args, {"ceiling": CeilingConfig()})
+    t0 = time.perf_counter()
+    result = ceiling(out, tree["ceiling"])
+    lines = [f"| controller | calibration trials | held-out trials ({result['held_out_trials']}, Wilson 95 % CI) |",
+             "|---|---|---|"]  # fmt: skip
+    for name, r in result["references"].items():
+        lines.append(f"| {name} | - | {r['success_rate']:.1%} ({r['ci'][0]:.1%}-{r['ci'][1]:.1%}) |")
+    for name, r in result["searches"].items():
+        lines.append(f"| {name} (search) | {r['calibration']:.1%} | {r['held_out']:.1%} ({r['ci'][0]:.1%}-"
+                     f"{r['ci'][1]:.1%}) |")  # fmt: skip
+    return "\n".join([*lines, f"done in {time.perf_counter() - t0:.0f} s -> {out}/ceiling.json"])

@@ -9,6 +9,8 @@ import os
 import sys
 import zipfile
 
+from experiments.study import STUDIES
+
 #: What the parser shows without importing the library, so that ``--help`` and usage errors start at once
 #: (``tests/test_hardening.py`` ties the noise integrations to ``odor_marl.plume.config`` and the policies
 #: to ``baselines.CONTROLLERS``, the runs per process to ``experiments.units``): the corner-noise integrations and
@@ -47,14 +49,6 @@ def _config_options(p: argparse.ArgumentParser, default: str | None, sections: s
         p.add_argument("--config", default=default, help="preset name or YAML/JSON file (default: %(default)s)")
     p.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE",
                    help=f"override any {sections} field, e.g. --set noise_gain=2.5 (values read as YAML)")  # fmt: skip
-
-
-def _unit_options(p: argparse.ArgumentParser, out: str, quick: str) -> None:
-    """--out, --quick, --backend, --address of a study made of units (``experiments.units``)."""
-    p.add_argument("--out", default=None, help=f"output folder (default: {out}, or {out}_quick with --quick)")
-    p.add_argument("--quick", action="store_true", help=quick)
-    p.add_argument("--backend", choices=("sequential", "ray"), default=None, help="run the units in turn or on Ray")
-    p.add_argument("--address", default=None, help="a Ray cluster's address (default: ray.init() on this machine)")
 
 
 def _plume_parser(sub) -> None:
@@ -154,43 +148,22 @@ def _study_parsers(sub) -> None:
     _config_options(q, None, "setting of the reproduction (env fields apply to both envs; ddpg.*, train.*, "
                     "model.*, supervised.*, reproduce.*)")  # fmt: skip
     q.set_defaults(func="reproduce_command")
-    b = sub.add_parser("benchmark", help="every baseline on every task that needs odour, against its blind ceiling")
-    _unit_options(b, "results/benchmark", "every task at toy sizes (a few minutes; for CI)")
-    _config_options(b, None, "BenchmarkConfig")
-    b.set_defaults(func="benchmark_command")
-    s = sub.add_parser("study", help="studies of the paper's world and beyond it (see odor-marl study -h)")
-    studies = s.add_subparsers(dest="study", required=True)
-    c = studies.add_parser("calibrate", help="the calibrated world: the noise gain where the teacher reaches ~85 %%")
-    c.add_argument("--out", default="results/calibrate", help=_OUT)
-    _config_options(c, None, "CalibrateConfig")
-    c.set_defaults(func="calibrate_command")
-    m = studies.add_parser("sensitivity", help="success of memoryless control over the paper's unknowns")
-    m.add_argument("--out", default="results/sensitivity", help=_OUT)
-    _config_options(m, None, "SensitivityConfig")
-    m.set_defaults(func="sensitivity_command")
-    a = studies.add_parser("ablations", help="variants of the reinforced stage, each a --set away, over the same seeds")
-    a.add_argument("--out", default="results/ablations", help=_OUT)
-    a.add_argument("--backend", choices=("sequential", "ray"), default=None,
-                   help="run the variants in turn or on Ray, same results (default: sequential)")  # fmt: skip
-    a.add_argument("--address", default=None, help="a Ray cluster's address (default: ray.init() on this machine)")
-    _config_options(a, None, "AblationConfig")
-    a.set_defaults(func="ablations_command")
-    g = studies.add_parser("ceiling", help="the best memoryless controllers of the teacher's and the MCOTSK's form")
-    g.add_argument("--out", default="results/ceiling", help=_OUT)
-    _config_options(g, None, "CeilingConfig")
-    g.set_defaults(func="ceiling_command")
-    u = studies.add_parser("multi", help="N robots x K sources: the teacher, baselines, BC, BC + DDPG (shared, per "
-                           "robot), BC + centralised critic, RL only")  # fmt: skip
-    _unit_options(u, "results/multi", "a tiny grid at toy sizes (minutes; for CI)")
-    u.add_argument("--reproduction", default=None, metavar="DIR",
-                   help="an odor-marl reproduce folder of the same world, set beside the N = K = 1 cell")
-    _config_options(u, None, "MultiConfig (multi.*) or DDPGConfig (ddpg.*)")
-    u.set_defaults(func="multi_command")
-    y = studies.add_parser("memory", help="MCOTSK actors with memory trained by the framework on the benchmark's "
-                           "tasks: teacher, BC, BC + DDPG, RL only, CEM (and MADDPG), 5 seeds")  # fmt: skip
-    _unit_options(y, "results/memory", "one task, two seeds at toy sizes (for CI)")
-    _config_options(y, None, "MemoryConfig")
-    y.set_defaults(func="memory_command")
+    studies = sub.add_parser("study", help="studies of the paper's world and beyond it (see odor-marl study -h)")
+    under = studies.add_subparsers(dest="study", required=True)
+    for name, study in STUDIES.items():  # the registry (experiments/study.py): one line per study
+        p = (sub if study.top else under).add_parser(name, help=study.help.replace("%", "%%"))
+        quick = " (default: {0}, or {0}_quick with --quick)" if study.quick else " (default: {0})"
+        p.add_argument("--out", default=None, help="output folder" + quick.format(study.out))
+        if study.quick:
+            p.add_argument("--quick", action="store_true", help=study.quick)
+        if study.units:
+            p.add_argument("--backend", choices=("sequential", "ray"), default=None,
+                           help="run the units in turn or on Ray, same results (default: sequential)")  # fmt: skip
+            p.add_argument("--address", default=None, help="a Ray cluster's address (default: ray.init() here)")
+        for flag, text in study.options:
+            p.add_argument(flag, default=None, metavar="DIR", help=text)
+        _config_options(p, None, study.settings)
+        p.set_defaults(func="study_command", study=name)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -230,8 +203,8 @@ def check_settings(args: argparse.Namespace) -> None:
         settings.plume_config(args.noise, args.set)
     elif args.func in ENV_COMMANDS:
         settings.search_config(args.config, args.set)
-    elif args.func in protocol.TREES:
-        protocol.TREES[args.func](args)
+    elif (key := f"study {args.study}" if args.func == "study_command" else args.func) in protocol.TREES:
+        protocol.TREES[key](args)
 
 
 def main(argv: list[str] | None = None) -> int:

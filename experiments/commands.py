@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import importlib
 import time
 from pathlib import Path
 
@@ -11,6 +12,7 @@ import numpy as np
 from baselines import CONTROLLERS
 from experiments import protocol, settings
 from experiments.figures import plot_comparison, plot_memberships, plot_trajectory, trial_video
+from experiments.study import STUDIES
 from experiments.training import run_training, save_supervised_run
 from mcofis.config import learner_section
 from mcofis.controller import ActorController
@@ -217,112 +219,8 @@ def rules(args: argparse.Namespace) -> int:
     return 0
 
 
-def calibrate_command(args: argparse.Namespace) -> int:
-    from experiments.calibration import CalibrateConfig, calibrate
-
-    cfg = settings.apply({"calibrate": CalibrateConfig()}, settings.parse_set(args.set))["calibrate"]
-    result = calibrate(args.out, cfg)
-    print("| noise gain | wind direction std (deg) | teacher success (Wilson 95 % CI) |")
-    print("|---|---|---|")
-    for r in result["rows"]:
-        lo, hi = r["success_ci"]
-        print(f"| {r['noise_gain']:g} | {r['wind_dir_std_deg']:.1f} | {r['success_rate']:.1%} ({lo:.1%}-{hi:.1%}) |")
-    gain = result["calibrated_noise_gain"]
-    print(f"{cfg.controller} reaches {cfg.target:.0%} at noise gain {result['crossing']:.3g} -> {gain}"
-          if gain is not None else f"the fitted success never crosses {cfg.target:.0%} on this grid")  # fmt: skip
-    print(f"wrote {args.out}/calibration.json")
-    return 0
-
-
-def sensitivity_command(args: argparse.Namespace) -> int:
-    from experiments.sensitivity import SensitivityConfig, sensitivity, table
-
-    cfg = settings.apply({"sensitivity": SensitivityConfig()}, settings.parse_set(args.set))["sensitivity"]
-    t0 = time.perf_counter()
-    result = sensitivity(args.out, cfg)
-    print(table(result["rows"], ["teacher", "upwind", "straight", "surge_cast", "clone"]))
-    print(f"{len(result['rows'])} cells of {cfg.trials} trials in {time.perf_counter() - t0:.0f} s -> {args.out}")
-    return 0
-
-
-def ablations_command(args: argparse.Namespace) -> int:
-    from experiments.ablations import ablations
-
-    cfg = protocol.ablations_tree(args)["ablations"]
-    t0 = time.perf_counter()
-    ablations(args.out, cfg)
-    print((Path(args.out) / "ablations.md").read_text())
-    print(f"done in {time.perf_counter() - t0:.0f} s -> {args.out}")
-    return 0
-
-
-def ceiling_command(args: argparse.Namespace) -> int:
-    from experiments.ceiling import CeilingConfig, ceiling
-
-    cfg = settings.apply({"ceiling": CeilingConfig()}, settings.parse_set(args.set))["ceiling"]
-    t0 = time.perf_counter()
-    result = ceiling(args.out, cfg)
-    print(f"| controller | calibration trials | held-out trials ({result['held_out_trials']}, Wilson 95 % CI) |")
-    print("|---|---|---|")
-    for name, r in result["references"].items():
-        print(f"| {name} | - | {r['success_rate']:.1%} ({r['ci'][0]:.1%}-{r['ci'][1]:.1%}) |")
-    for name, r in result["searches"].items():
-        print(f"| {name} (search) | {r['calibration']:.1%} | {r['held_out']:.1%} ({r['ci'][0]:.1%}-{r['ci'][1]:.1%}) |")
-    print(f"done in {time.perf_counter() - t0:.0f} s -> {args.out}/ceiling.json")
-    return 0
-
-
-#: ``odor-marl study multi --quick``: a 2 x 2 grid at toy sizes.
-QUICK_MULTI = {"robots": [1, 2], "sources": [1, 2], "seeds": 1, "teacher_trials": 6, "episodes": 8, "worlds": 4,
-               "test_trials": 12}  # fmt: skip
-
-
-def multi_command(args: argparse.Namespace) -> int:
-    from experiments.multi import default_tree, multi
-
-    tree, out = unit_study(args, default_tree(), QUICK_MULTI, "results/multi")
-    t0 = time.perf_counter()
-    multi(out, tree, reproduction=args.reproduction)
-    print((Path(out) / "report.md").read_text())
-    print(f"done in {time.perf_counter() - t0:.0f} s -> {out}")
-    return 0
-
-
-def unit_study(args: argparse.Namespace, tree: settings.Tree, quick: dict, out: str) -> tuple[settings.Tree, str]:
-    """A study's settings (``tree`` with --quick's sizes, --backend, --address and --set) and its output folder
-    (``out``, or ``out``_quick with --quick, so that a quick run never writes into a full one)."""
-    shorthands = {"backend": args.backend, "address": args.address}
-    overrides = (quick if args.quick else {}) | {k: v for k, v in shorthands.items() if v is not None}
-    return settings.apply(tree, overrides | settings.parse_set(args.set)), args.out or (
-        f"{out}_quick" if args.quick else out)  # fmt: skip
-
-
-def benchmark_command(args: argparse.Namespace) -> int:
-    from experiments.benchmark import QUICK, BenchmarkConfig, benchmark
-    from experiments.benchmark_report import summary_table
-
-    tree, out = unit_study(args, {"benchmark": BenchmarkConfig()}, QUICK, "results/benchmark")
-    cfg = tree["benchmark"]
-    t0 = time.perf_counter()
-    result = benchmark(out, cfg)
-    print(summary_table(result))
-    print(f"{len(result['tasks'])} tasks in {time.perf_counter() - t0:.0f} s -> {out}/benchmark.md")
-    return 0
-
-
-#: ``odor-marl study memory --quick``: one task, two seeds at toy sizes.
-QUICK_MEMORY = {"tasks": ["search_lateral_v0"], "seeds": 2, "teacher_trials": 6, "n_rules": 4, "episodes": 8,
-                "worlds": 4, "warmup_updates": 20, "calibration_trials": 8, "cem_trials": 8, "cem_iterations": 1,
-                "cem_population": 4, "cem_elite": 2, "test_trials": 10}  # fmt: skip
-
-
-def memory_command(args: argparse.Namespace) -> int:
-    from experiments.memory import MemoryConfig, memory_study
-
-    tree, out = unit_study(args, {"memory": MemoryConfig()}, QUICK_MEMORY, "results/memory")
-    cfg = tree["memory"]
-    t0 = time.perf_counter()
-    memory_study(out, cfg)
-    print((Path(out) / "report.md").read_text())
-    print(f"done in {time.perf_counter() - t0:.0f} s -> {out}/report.md")
+def study_command(args: argparse.Namespace) -> int:
+    """A study of the registry (``experiments.study.STUDIES``): its ``run_study``, then what it returns."""
+    module, function = STUDIES[args.study].run.split(":")
+    print(getattr(importlib.import_module(module), function)(args))
     return 0

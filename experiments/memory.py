@@ -23,6 +23,7 @@ from __future__ import annotations
 import copy
 import json
 import time
+from argparse import Namespace
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -35,6 +36,7 @@ from experiments.cache import cached_unit
 from experiments.ceiling import ParameterVector
 from experiments.judging import with_masked_twins
 from experiments.search import Scorer, generation
+from experiments.study import study_tree
 from experiments.training import method_file
 from experiments.units import BACKENDS, run_units
 from mcofis.config import DDPGConfig, MCOTSKConfig, SupervisedConfig, TrainConfig
@@ -263,6 +265,20 @@ def memory_study(out: str | Path, cfg: MemoryConfig, log=print) -> dict:
     summary = summarise_memory(per_task, cfg)
     write_memory_report(out, summary, cfg)
     return summary
+
+
+#: ``odor-marl study memory --quick``: one task, two seeds at toy sizes.
+QUICK = {"tasks": ["search_lateral_v0"], "seeds": 2, "teacher_trials": 6, "n_rules": 4, "episodes": 8, "worlds": 4,
+         "warmup_updates": 20, "calibration_trials": 8, "cem_trials": 8, "cem_iterations": 1, "cem_population": 4,
+         "cem_elite": 2, "test_trials": 10}  # fmt: skip
+
+
+def run_study(args: Namespace) -> str:
+    """``odor-marl study memory``: every task and seed into its folder; its report."""
+    tree, out = study_tree(args, {"memory": MemoryConfig()}, QUICK)
+    t0 = time.perf_counter()
+    memory_study(out, tree["memory"])
+    return (Path(out) / "report.md").read_text() + f"\ndone in {time.perf_counter() - t0:.0f} s -> {out}/report.md"
 
 
 __all__ = ["MemoryConfig", "actor_config", "memory_envs", "memory_study", "run_unit", "teacher_of", "tune_teacher"]

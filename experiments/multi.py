@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import json
 import time
+from argparse import Namespace
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -24,6 +25,7 @@ from experiments import units as units_
 from experiments.cache import cached_unit
 from experiments.judging import BLIND, judge_odour, with_masked_twins
 from experiments.settings import Tree, to_dict
+from experiments.study import study_tree
 from experiments.training import initial_actor, method_file
 from mcofis.config import DDPGConfig, SupervisedConfig, TrainConfig
 from mcofis.controller import ActorController
@@ -200,6 +202,19 @@ def typical_episode(out: Path, cfg: MultiConfig, summary: dict) -> Path | None:
     trials = run_trials(policy, test_env, cfg.test_trials, 0, record=True, plume=plume)
     return trial_video(plume, trials, test_env, median_success_trial(trials), out / f"episode_N{n}_K{k}.gif",
                        title=f"{best}, N = {n}, K = {k}")  # fmt: skip
+
+
+#: ``odor-marl study multi --quick``: a 2 x 2 grid at toy sizes.
+QUICK = {"robots": [1, 2], "sources": [1, 2], "seeds": 1, "teacher_trials": 6, "episodes": 8, "worlds": 4,
+         "test_trials": 12}  # fmt: skip
+
+
+def run_study(args: Namespace) -> str:
+    """``odor-marl study multi``: the grid into its folder; its report."""
+    tree, out = study_tree(args, default_tree(), QUICK)
+    t0 = time.perf_counter()
+    multi(out, tree, reproduction=args.reproduction)
+    return (Path(out) / "report.md").read_text() + f"\ndone in {time.perf_counter() - t0:.0f} s -> {out}"
 
 
 __all__ = ["METHODS", "MultiConfig", "cell_envs", "default_tree", "load_policy", "multi", "run_unit", "run_units"]

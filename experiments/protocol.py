@@ -138,4 +138,4 @@ def ablations_tree(args: Namespace) -> Tree:
 
 #: The learning commands whose settings the command line checks before torch loads, and how it resolves them.
 TREES = {"train_command": train_tree, "bc": bc_tree, "reproduce_command": reproduce_tree,
-         "ablations_command": ablations_tree}  # fmt: skip
+         "study ablations": ablations_tree}  # fmt: skip

@@ -18,11 +18,14 @@ function of (C_t, dC_t), which does not depend on the world).
 
 from __future__ import annotations
 
+import time
+from argparse import Namespace
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
 from baselines import FuzzyLevyTaxis, Straight, SurgeCast, Upwind
 from experiments.cells import run_cells
+from experiments.study import study_tree
 from mcofis.config import SupervisedConfig
 from mcofis.controller import ActorController
 from mcofis.supervised import train_supervised
@@ -105,3 +108,13 @@ def table(rows: list[dict], policies: list[str]) -> str:
         lines.append(f"| {r['cell']} | {r['wind_dir_std_deg']:.1f} | " + " | ".join(cell(r, p) for p in policies)
                      + f" | {100 * top['success']:.1f} % ({top['policy']}) |")  # fmt: skip
     return "\n".join(lines)
+
+
+def run_study(args: Namespace) -> str:
+    """``odor-marl study sensitivity``: the map into its folder; its table."""
+    tree, out = study_tree(args, {"sensitivity": SensitivityConfig()})
+    cfg = tree["sensitivity"]
+    t0 = time.perf_counter()
+    result = sensitivity(out, cfg)
+    return (table(result["rows"], ["teacher", "upwind", "straight", "surge_cast", "clone"])
+            + f"\n{len(result['rows'])} cells of {cfg.trials} trials in {time.perf_counter() - t0:.0f} s -> {out}")

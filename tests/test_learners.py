@@ -27,14 +27,16 @@ def _actor(seed: int = 0) -> MCOTSK:
 def test_every_registered_learner_is_a_learner_and_names_its_section():
     search = make_config("paper", max_steps=5)
     for name, (config_type, factory) in LEARNERS.items():
-        module, function = factory.split(":")  # the library's own are named, loaded on first use
-        learner = getattr(importlib.import_module(module), function)([_actor()], search, config_type(),
-                                                                      [TrainConfig(algorithm=name)], None)  # fmt: skip
+        if isinstance(factory, str):  # the library's own are named, loaded on first use
+            module, function = factory.split(":")
+            factory = getattr(importlib.import_module(module), function)
+        learner = factory([_actor()], search, config_type(), [TrainConfig(algorithm=name)], None)
         missing = [m for m in dir(Learner) if not m.startswith("_") and not hasattr(learner, m)]
         assert not missing, (name, missing)
         assert all(hasattr(learner, a) for a in ("groups", "STEP_STATS", "EPISODE_STATS", "needs_state")), name
         assert learner_section(name) == config_type.__name__.removesuffix("Config").lower()
     assert learner_section("ddpg") == "ddpg" and learner_section("maddpg") == "ddpg"
+    assert {"ddpg", "maddpg"} <= set(LEARNERS)
 
 
 def test_an_unknown_learner_is_refused_by_name():
