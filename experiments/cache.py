@@ -1,13 +1,15 @@
 """The studies' one cache: a stage of work is done when its folder's ``stage.json`` holds the settings it was made
 with (and the numeric code paths, ``odor_marl.numerics``) and its outputs exist, so a study resumes where it
 stopped and recomputes whatever its settings changed. ``cached_unit``: a study unit's plain-data result
-(``unit.json``), computed once per settings."""
+(``unit.json``), computed once per settings; ``cached_json``: one value in a JSON file beside its key (a tuned
+teacher, a blind search)."""
 
 from __future__ import annotations
 
 import json
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 from odor_marl import numerics
 from odor_marl.io import write_json
@@ -39,3 +41,18 @@ def cached_unit(folder: Path, settings: dict, compute: Callable[[], dict]) -> di
         write_json(folder / "unit.json", compute())
         stage.finish()
     return json.loads((folder / "unit.json").read_text())
+
+
+def cached_json(path: Path, key: dict, field: str, compute: Callable[[], Any]) -> Any:
+    """``compute()``'s value, plain data, kept in the JSON file ``path`` as ``{"key": key, field: value}``: read back
+    while ``key`` (what it was made from) is the same, recomputed when it changed or the file is damaged."""
+    path, key = Path(path), json.loads(json.dumps(key))
+    try:
+        saved = json.loads(path.read_text()) if path.exists() else None
+    except ValueError:
+        saved = None
+    if isinstance(saved, dict) and saved.get("key") == key and field in saved:
+        return saved[field]
+    value = json.loads(json.dumps(compute(), default=float))
+    write_json(path, {"key": key, field: value})
+    return value

@@ -13,7 +13,6 @@
 
 from __future__ import annotations
 
-import json
 from collections.abc import Iterable
 from pathlib import Path
 
@@ -21,10 +20,10 @@ import numpy as np
 
 from baselines import Straight, Upwind
 from experiments import tuning
+from experiments.cache import cached_json
 from odor_marl.config import SearchConfig
 from odor_marl.controllers import Controller, OdourBlind
 from odor_marl.evaluation import mcnemar, record_batches
-from odor_marl.io import write_json
 from odor_marl.observations import odour_columns
 from odor_marl.seeds import BENCHMARK_FIRST
 
@@ -61,15 +60,8 @@ def blind_policies(chosen: dict) -> dict[str, Controller]:
 
 def cached_blind_search(path: str | Path, config: SearchConfig, trials: int = 200) -> dict:
     """``search_blind`` on ``config``, kept in the JSON file ``path`` for this config and trial count."""
-    path = Path(path)
-    key = json.loads(json.dumps({"config": config.to_dict(), "trials": trials}))
-    if path.exists():
-        saved = json.loads(path.read_text())
-        if isinstance(saved, dict) and saved.get("key") == key:
-            return saved["chosen"]
-    chosen = search_blind(config, trials)
-    write_json(path, {"key": key, "chosen": chosen})
-    return chosen
+    return cached_json(Path(path), {"config": config.to_dict(), "trials": trials}, "chosen",
+                       lambda: search_blind(config, trials))
 
 
 def odour_share(success: np.ndarray, masked_success: np.ndarray) -> dict:

@@ -32,7 +32,7 @@ import torch
 
 from baselines.surge_cast import MemorySurgeCast
 from experiments import tuning
-from experiments.cache import cached_unit
+from experiments.cache import cached_json, cached_unit
 from experiments.ceiling import ParameterVector
 from experiments.judging import with_masked_twins
 from experiments.search import Scorer, generation
@@ -132,28 +132,27 @@ def tune_teacher(out: Path, name: str, cfg: MemoryConfig) -> dict:
     """The best ``MemorySurgeCast`` of task ``name`` on its calibration trials (for each threshold a batched
     grid; the env's max_turn does not change a controller's headings), cached in ``out/NAME/teacher.json``."""
     path = out / name / "teacher.json"
-    key = json.loads(json.dumps({"task": make_config(task(name).test).to_dict(), "trials": cfg.calibration_trials,
-                                 "axes": [TEACHER_AXES, CAST_ANGLES, THRESHOLDS],
-                                 "numerics": numerics.record()}))  # fmt: skip
-    if path.exists() and json.loads(path.read_text()).get("key") == key:
-        return json.loads(path.read_text())["teacher"]
-    grid, best = teacher_grid(), None
-    for threshold in THRESHOLDS:
-        _, test = memory_envs(name, threshold, 90.0)
-        plumes = list(record_batches(test, cfg.calibration_trials, BENCHMARK_FIRST))
+    key = {"task": make_config(task(name).test).to_dict(), "trials": cfg.calibration_trials,
+           "axes": [TEACHER_AXES, CAST_ANGLES, THRESHOLDS], "numerics": numerics.record()}
 
-        def make(p, env=test):
-            return MemorySurgeCast(env, p[..., 0], p[..., 1], p[..., 2], p[..., 3])
+    def search() -> dict:
+        grid, best = teacher_grid(), None
+        for threshold in THRESHOLDS:
+            _, test = memory_envs(name, threshold, 90.0)
+            plumes = list(record_batches(test, cfg.calibration_trials, BENCHMARK_FIRST))
 
-        params, rate = tuning.best(grid, tuning.score_grid(make, grid, test, cfg.calibration_trials, BENCHMARK_FIRST,
-                                                           plumes))  # fmt: skip
-        if best is None or rate > best["calibration_success"]:
-            best = {"surge_time": params[0], "amplitude": params[1], "growth": params[2],
-                    "cast_angle": float(np.degrees(params[3])), "threshold": threshold,
-                    "calibration_success": rate, "candidates": len(grid) * len(THRESHOLDS)}  # fmt: skip
-    best = json.loads(json.dumps(best, default=float))
-    write_json(path, {"key": key, "teacher": best})
-    return best
+            def make(p, env=test):
+                return MemorySurgeCast(env, p[..., 0], p[..., 1], p[..., 2], p[..., 3])
+
+            scores = tuning.score_grid(make, grid, test, cfg.calibration_trials, BENCHMARK_FIRST, plumes)
+            params, rate = tuning.best(grid, scores)
+            if best is None or rate > best["calibration_success"]:
+                best = {"surge_time": params[0], "amplitude": params[1], "growth": params[2],
+                        "cast_angle": float(np.degrees(params[3])), "threshold": threshold,
+                        "calibration_success": rate, "candidates": len(grid) * len(THRESHOLDS)}  # fmt: skip
+        return best
+
+    return cached_json(path, key, "teacher", search)
 
 
 def teacher_of(env: SearchConfig, tuned: dict) -> MemorySurgeCast:

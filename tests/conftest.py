@@ -22,6 +22,21 @@ EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 
 
 @pytest.fixture
+def grid_actor():
+    """A function: (seed, **MCOTSKConfig fields) -> an MCOTSK on its grid initialisation (``init_grid``), torch's
+    global generator seeded with ``seed`` first (the paper's RL-only start)."""
+    from mcofis.model import MCOTSK, MCOTSKConfig
+
+    def make(seed: int = 0, **model) -> MCOTSK:
+        torch.manual_seed(seed)
+        actor = MCOTSK(MCOTSKConfig(**model))
+        actor.init_grid()
+        return actor
+
+    return make
+
+
+@pytest.fixture
 def load_example():
     """A function: an example's name -> the module of ``examples/<name>.py``, imported from its file."""
 

@@ -19,13 +19,6 @@ from odor_marl import make_config
 PAPER_OBS = ("concentration", "concentration_change")
 
 
-def _actor() -> MCOTSK:
-    torch.manual_seed(0)
-    actor = MCOTSK(MCOTSKConfig())
-    actor.init_grid()
-    return actor
-
-
 def test_soft_update_moves_targets_by_exactly_one_minus_rho():
     torch.manual_seed(0)
     source, target = Critic(2, 3), Critic(2, 3)
@@ -46,9 +39,9 @@ def test_terminal_transitions_do_not_bootstrap_and_truncations_do():
     assert truncated[0, 0] and not terminated[0, 0]
 
 
-def test_critic_td_loss_falls_on_a_fixed_buffer():
+def test_critic_td_loss_falls_on_a_fixed_buffer(grid_actor):
     rng = np.random.default_rng(0)
-    agent = DDPG(_actor(), DDPGConfig(critic_lr=2e-3, buffer_size=500), seed=0)
+    agent = DDPG(grid_actor(), DDPGConfig(critic_lr=2e-3, buffer_size=500), seed=0)
     s = rng.normal(size=(500, 2)).astype(np.float32)
     a = rng.uniform(-1, 1, (500, 3)).astype(np.float32)
     agent.buffer.add(s, a, (s[:, 0] - a[:, 1]).astype(np.float32), rng.normal(size=(500, 2)).astype(np.float32),
@@ -64,43 +57,43 @@ def test_replay_buffer_is_a_ring():
     assert buf.count == 4 and sorted(buf.r.tolist()) == [1.0, 1.0, 2.0, 2.0]
 
 
-def test_same_seed_same_training_curves():
+def test_same_seed_same_training_curves(grid_actor):
     search = make_config("paper", max_steps=20)
     ddpg, cfg = DDPGConfig(learning_starts=32), TrainConfig(episodes=4, snapshot_every=2, seed=3)
-    a, b = train(_actor(), search, ddpg, cfg), train(_actor(), search, ddpg, cfg)
+    a, b = train(grid_actor(), search, ddpg, cfg), train(grid_actor(), search, ddpg, cfg)
     assert a["episode_reward"] == b["episode_reward"] and a["critic_loss"] == b["critic_loss"]
     assert len(a["critic_loss"]) > 0 and sorted(a["snapshots"]) == [0, 2, 4]
-    c = train(_actor(), search, ddpg, TrainConfig(episodes=4, snapshot_every=2, seed=4))
+    c = train(grid_actor(), search, ddpg, TrainConfig(episodes=4, snapshot_every=2, seed=4))
     assert c["episode_reward"] != a["episode_reward"]
 
 
-def test_a_run_whose_length_is_not_a_multiple_of_the_snapshot_interval_keeps_its_last_actor():
+def test_a_run_whose_length_is_not_a_multiple_of_the_snapshot_interval_keeps_its_last_actor(grid_actor):
     """3 episodes, a snapshot every 2: snapshots 0, 2 and 3 (``reproduce --episodes 3 --snapshot-every 2``
     once failed after training, looking for snapshot 3)."""
-    history = train(_actor(), make_config("paper", max_steps=10), DDPGConfig(learning_starts=32),
+    history = train(grid_actor(), make_config("paper", max_steps=10), DDPGConfig(learning_starts=32),
                     TrainConfig(episodes=3, snapshot_every=2, seed=1))  # fmt: skip
     assert sorted(history["snapshots"]) == [0, 2, 3]
 
 
-def test_shared_actor_learns_from_all_robots_of_a_4_robot_preset():
+def test_shared_actor_learns_from_all_robots_of_a_4_robot_preset(grid_actor):
     search = make_config("multi_4x2", observations=PAPER_OBS, n_neighbours=0, max_steps=15)
-    history = train(_actor(), search, DDPGConfig(learning_starts=32), TrainConfig(episodes=2, reuse_plume=False))
+    history = train(grid_actor(), search, DDPGConfig(learning_starts=32), TrainConfig(episodes=2, reuse_plume=False))
     assert len(history["episode_reward"]) == 2 and len(history["critic_loss"]) > 0
 
 
-def test_resume_gives_the_same_run_as_no_interruption():
+def test_resume_gives_the_same_run_as_no_interruption(grid_actor):
     search = make_config("paper", max_steps=15)
     ddpg, cfg = DDPGConfig(learning_starts=32), TrainConfig(episodes=6, snapshot_every=3, seed=1)
-    whole = Trainer(_actor(), search, ddpg, cfg)
+    whole = Trainer(grid_actor(), search, ddpg, cfg)
     for _ in range(6):
         whole.run_episodes()
-    first = Trainer(_actor(), search, ddpg, cfg)
+    first = Trainer(grid_actor(), search, ddpg, cfg)
     for _ in range(3):
         first.run_episodes()
     saved = first.run_state_dict()
     torch.manual_seed(12345)  # whatever happened in between
     np.random.default_rng(9).random(5)
-    resumed = Trainer(_actor(), search, ddpg, cfg)
+    resumed = Trainer(grid_actor(), search, ddpg, cfg)
     resumed.load_run_state_dicts([saved])
     for _ in range(3):
         resumed.run_episodes()
@@ -109,14 +102,14 @@ def test_resume_gives_the_same_run_as_no_interruption():
         assert torch.equal(a, b)
 
 
-def test_per_agent_mode_trains_one_actor_per_robot():
+def test_per_agent_mode_trains_one_actor_per_robot(grid_actor):
     search = make_config("multi_4x2", observations=PAPER_OBS, n_neighbours=0, max_steps=15)
     ddpg = DDPGConfig(learning_starts=8, batch_size=8)
-    history = train(_actor(), search, ddpg, TrainConfig(episodes=3, reuse_plume=False, sharing="per_agent"))
+    history = train(grid_actor(), search, ddpg, TrainConfig(episodes=3, reuse_plume=False, sharing="per_agent"))
     actors = history["actors"]
     assert len(actors) == 4
     assert not torch.equal(actors[0].omega, actors[1].omega)  # they learned from different transitions
-    shared = train(_actor(), search, ddpg, TrainConfig(episodes=3, reuse_plume=False))
+    shared = train(grid_actor(), search, ddpg, TrainConfig(episodes=3, reuse_plume=False))
     assert len(shared["actors"]) == 1
 
 
@@ -198,9 +191,9 @@ def test_resume_refuses_a_checkpoint_of_another_run_or_with_non_finite_numbers(t
     assert (tmp_path / "b" / "snapshots" / "actor_ep0000.pt").read_bytes() == good  # never overwritten
 
 
-def _filled(config: DDPGConfig, n: int = 64) -> DDPG:
+def _filled(actor: MCOTSK, config: DDPGConfig, n: int = 64) -> DDPG:
     rng = np.random.default_rng(1)
-    agent = DDPG(_actor(), config, seed=0)
+    agent = DDPG(actor, config, seed=0)
     s = rng.uniform(0, 5, (n, 2)).astype(np.float32)
     agent.buffer.add(s, rng.uniform(-1, 1, (n, 3)), rng.normal(size=n), s[::-1].copy(), np.zeros(n))
     return agent
@@ -210,8 +203,8 @@ def _params(module) -> list[torch.Tensor]:
     return [p.detach().clone() for p in module.parameters()]
 
 
-def test_critic_warm_up_and_policy_delay_hold_the_actor():
-    agent = _filled(DDPGConfig(learning_starts=32, actor_delay=3, policy_delay=2))
+def test_critic_warm_up_and_policy_delay_hold_the_actor(grid_actor):
+    agent = _filled(grid_actor(), DDPGConfig(learning_starts=32, actor_delay=3, policy_delay=2))
     moved = []
     for _ in range(8):
         before = _params(agent.actor)
@@ -221,8 +214,8 @@ def test_critic_warm_up_and_policy_delay_hold_the_actor():
     assert moved == [False, False, False, False, True, False, True, False]
 
 
-def test_twin_critics_bootstrap_from_the_smaller_target_and_learn_both():
-    agent = _filled(DDPGConfig(learning_starts=32, twin_critics=True, batch_size=64))
+def test_twin_critics_bootstrap_from_the_smaller_target_and_learn_both(grid_actor):
+    agent = _filled(grid_actor(), DDPGConfig(learning_starts=32, twin_critics=True, batch_size=64))
     assert len(agent.critics) == 2 and not torch.equal(agent.critics[0].out.weight, agent.critics[1].out.weight)
     rng_state = agent.rng.bit_generator.state
     s, a, r, s2, term = agent.buffer.sample(64, agent.rng)
@@ -239,8 +232,8 @@ def test_twin_critics_bootstrap_from_the_smaller_target_and_learn_both():
                for x, y in zip(b, _params(c), strict=True))  # fmt: skip
 
 
-def test_standardised_critic_input_reads_the_actors_scaling():
-    agent = _filled(DDPGConfig(critic_input="standardised"))
+def test_standardised_critic_input_reads_the_actors_scaling(grid_actor):
+    agent = _filled(grid_actor(), DDPGConfig(critic_input="standardised"))
     s, a = torch.tensor([[10.0, -20.0]]), torch.zeros(1, 3)
     z = (s - agent.actor.input_mean) / agent.actor.input_std
     assert agent.q(agent.critics, s, a)[0].item() == pytest.approx(agent.critics[0](z, a).item(), rel=1e-6)

@@ -12,25 +12,17 @@ import torch
 
 from mcofis.algorithms.learner import Learner
 from mcofis.config import LEARNERS, DDPGConfig, TrainConfig, learner_section
-from mcofis.model import MCOTSK
 from mcofis.trainer import Trainer
 from odor_marl import make_config
 
 
-def _actor(seed: int = 0) -> MCOTSK:
-    torch.manual_seed(seed)
-    actor = MCOTSK()
-    actor.init_grid()
-    return actor
-
-
-def test_every_registered_learner_is_a_learner_and_names_its_section():
+def test_every_registered_learner_is_a_learner_and_names_its_section(grid_actor):
     search = make_config("paper", max_steps=5)
     for name, (config_type, factory) in LEARNERS.items():
         if isinstance(factory, str):  # the library's own are named, loaded on first use
             module, function = factory.split(":")
             factory = getattr(importlib.import_module(module), function)
-        learner = factory([_actor()], search, config_type(), [TrainConfig(algorithm=name)], None)
+        learner = factory([grid_actor()], search, config_type(), [TrainConfig(algorithm=name)], None)
         missing = [m for m in dir(Learner) if not m.startswith("_") and not hasattr(learner, m)]
         assert not missing, (name, missing)
         assert all(hasattr(learner, a) for a in ("groups", "STEP_STATS", "EPISODE_STATS", "needs_state")), name
@@ -46,18 +38,18 @@ def test_an_unknown_learner_is_refused_by_name():
         learner_section("ppo")
 
 
-def test_maddpg_trains_one_run_at_a_time():
+def test_maddpg_trains_one_run_at_a_time(grid_actor):
     search = make_config("paper", max_steps=5)
     configs = [TrainConfig(seed=s, algorithm="maddpg") for s in (0, 1)]
     with pytest.raises(ValueError, match="one run at a time"):
-        Trainer([_actor(0), _actor(1)], search, None, configs)
+        Trainer([grid_actor(0), grid_actor(1)], search, None, configs)
 
 
 @pytest.mark.parametrize("algorithm", sorted(LEARNERS))
-def test_the_exploration_distribution_is_the_noise_explore_draws(algorithm):
+def test_the_exploration_distribution_is_the_noise_explore_draws(algorithm, grid_actor):
     """``distribution``: N(act(obs), noise_std^2) per action; ``explore`` draws from it (then clips to [-1, 1]):
     with std 0.05 around the grid actor's actions the clip is rare, and 4,000 draws match its mean and std."""
-    trainer = Trainer(_actor(), make_config("paper"), DDPGConfig(noise_std=0.05, noise_min=0.05),
+    trainer = Trainer(grid_actor(), make_config("paper"), DDPGConfig(noise_std=0.05, noise_min=0.05),
                       TrainConfig(algorithm=algorithm))  # fmt: skip
     obs = np.array([[[2.0, 0.5]]], np.float32)  # (B = 1, n = 1, D = 2)
     mean = trainer.learner.act(obs[None])[0]

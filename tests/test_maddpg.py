@@ -78,16 +78,13 @@ def test_decentralised_actors_learn_a_two_robot_task_with_a_known_optimum():
 
 
 @pytest.mark.parametrize("sharing", ["shared", "per_agent"])
-def test_the_trainer_runs_maddpg_on_four_robots_and_resumes_exactly(sharing):
+def test_the_trainer_runs_maddpg_on_four_robots_and_resumes_exactly(sharing, grid_actor):
     search = make_config("multi_4x2", observations=("concentration", "concentration_change"), n_neighbours=0,
                          max_steps=15)  # fmt: skip
     ddpg, cfg = DDPGConfig(learning_starts=32), TrainConfig(episodes=4, snapshot_every=2, sharing=sharing, seed=2)
 
     def trainer() -> Trainer:
-        torch.manual_seed(0)
-        actor = MCOTSK()
-        actor.init_grid()
-        return Trainer(actor, search, ddpg, replace(cfg, algorithm="maddpg"))
+        return Trainer(grid_actor(0), search, ddpg, replace(cfg, algorithm="maddpg"))
 
     whole = trainer()
     while whole.episode < 4:

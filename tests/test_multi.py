@@ -7,12 +7,10 @@ import json
 
 import numpy as np
 import pytest
-import torch
 
 from experiments.multi import MultiConfig, cell_envs, multi, run_units
 from experiments.settings import apply
 from mcofis.algorithms.ddpg import DDPGConfig
-from mcofis.model import MCOTSK
 from mcofis.trainer import TrainConfig, Trainer
 from odor_marl import make_config
 from odor_marl.datasets import collect_pairs
@@ -23,15 +21,13 @@ TINY = {"robots": [1, 2], "sources": [1], "seeds": 1, "teacher_trials": 4, "epis
 
 @pytest.mark.slow
 @pytest.mark.parametrize("algorithm, sharing", [("ddpg", "shared"), ("ddpg", "per_agent"), ("maddpg", "per_agent")])
-def test_two_robots_learn_the_known_optimum_of_a_one_step_task(algorithm, sharing):
+def test_two_robots_learn_the_known_optimum_of_a_one_step_task(algorithm, sharing, grid_actor):
     """One step in the analytic (Gaussian) plume, facing upwind in a uniform wind: the shaping reward is
     C / C_0 cos(turn), and the Levy turn is wrapped-Cauchy with E cos = alpha (Eq. 11), so alpha = 1 is the
     optimum whatever the other parameters. Every robot's actor must learn it (random actions: alpha ~ 0.5)."""
     search = make_config("paper", model="gaussian", n_robots=2, max_steps=1, start_x=(15.0, 20.0),
                          start_y=(-0.5, 0.5), reward_c0=0.5)  # fmt: skip
-    torch.manual_seed(0)
-    actor = MCOTSK()
-    actor.init_grid()
+    actor = grid_actor(0)
     train = TrainConfig(episodes=2400, snapshot_every=2400, worlds=32, updates_per_step=20, sharing=sharing, seed=1,
                         algorithm=algorithm)  # fmt: skip
     trainer = Trainer(actor, search, DDPGConfig(learning_starts=64, actor_lr=1e-3, critic="mlp", hidden=32), train)
