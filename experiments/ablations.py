@@ -20,12 +20,12 @@ from pathlib import Path
 
 import numpy as np
 
-from experiments.protocol import AblationConfig, default_tree
+from experiments.executor import Shared, run_units
+from experiments.learning_settings import AblationConfig, default_tree
 from experiments.report import over_seeds, paired_over_seeds
 from experiments.reproduce import reproduce
 from experiments.settings import apply
 from experiments.study import study_tree
-from experiments.units import Shared, run_units
 from experiments.variants import VARIANTS
 from odor_marl.io import atomic_path, write_json
 
@@ -54,7 +54,7 @@ def ablations(out: str | Path, cfg: AblationConfig, log: Callable[[str], None] =
 
 
 def _variant(out: str, variant: str, shared: Shared) -> dict:
-    """One variant's protocol into ``out/<variant>/`` (a unit of ``experiments.units``; ``shared``: the
+    """One variant's protocol into ``out/<variant>/`` (a unit of ``experiments.executor``; ``shared``: the
     study's config and log) and its row."""
     cfg, log = shared.value
     tree = apply(default_tree(), {**dict(cfg.base), "world": cfg.world, "reproduce.trials": cfg.trials})

@@ -18,7 +18,7 @@ Per task (a *unit*, cached in ``out/tasks/NAME``), all on the task's test preset
    odour-using baseline >= ``odour_min`` (the paper's task is a reference row and meets neither by design).
 
 Every policy meets the same trials (common random numbers). Units run in turn or on Ray
-(``experiments.units``) and give the same results either way.
+(``experiments.executor``) and give the same results either way.
 """
 
 from __future__ import annotations
@@ -36,6 +36,7 @@ from baselines.infotaxis import Infotaxis
 from experiments import tuning
 from experiments.benchmark_report import task_picture, write_report
 from experiments.cache import cached_unit
+from experiments.executor import BACKENDS, run_units
 from experiments.judging import (
     BLIND,
     blind_policies,
@@ -47,7 +48,6 @@ from experiments.judging import (
     with_masked_twins,
 )
 from experiments.study import study_tree
-from experiments.units import BACKENDS, run_units
 from odor_marl import numerics
 from odor_marl.checks import check_choice, check_int, check_number, coerce_numbers
 from odor_marl.config import SearchConfig, make_config

@@ -13,7 +13,7 @@ from experiments.study import STUDIES
 
 #: What the parser shows without importing the library, so that ``--help`` and usage errors start at once
 #: (``tests/test_hardening.py`` ties the noise integrations to ``odor_marl.plume.config`` and the policies
-#: to ``baselines.CONTROLLERS``, the runs per process to ``experiments.units``): the corner-noise integrations and
+#: to ``baselines.CONTROLLERS``, the runs per process to ``experiments.executor``): the corner-noise integrations and
 #: their default, evaluate's default policies, reproduce's default runs per process.
 NOISE_INTEGRATIONS, NOISE_DEFAULT = ("dt", "sqrt_dt"), "dt"
 DEFAULT_POLICIES = ("teacher", "upwind", "straight", "surge_cast", "chemotaxis", "levy_walk", "random_walk")
@@ -195,16 +195,16 @@ ENV_COMMANDS = ("evaluate_command", "collect", "episode", "plume_bank")
 
 def check_settings(args: argparse.Namespace) -> None:
     """Resolve the settings of an env-only command (``ENV_COMMANDS``, ``plume``) or of a learning command
-    (``experiments.protocol.TREES``), raising its config error; the command resolves them again with the same
-    functions (``experiments.settings``, ``experiments.protocol``), none of which loads torch."""
-    from experiments import protocol, settings
+    (``experiments.learning_settings.TREES``), raising its config error; the command resolves them again with the same
+    functions (``experiments.settings``, ``experiments.learning_settings``), none of which loads torch."""
+    from experiments import learning_settings, settings
 
     if args.func == "plume":
         settings.plume_config(args.noise, args.set)
     elif args.func in ENV_COMMANDS:
         settings.search_config(args.config, args.set)
-    elif (key := f"study {args.study}" if args.func == "study_command" else args.func) in protocol.TREES:
-        protocol.TREES[key](args)
+    elif (key := f"study {args.study}" if args.func == "study_command" else args.func) in learning_settings.TREES:
+        learning_settings.TREES[key](args)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from baselines import CONTROLLERS
-from experiments import protocol, settings
+from experiments import learning_settings, settings
 from experiments.figures import plot_comparison, plot_memberships, plot_trajectory, trial_video
 from experiments.study import STUDIES
 from experiments.training import run_training, save_supervised_run
@@ -169,7 +169,7 @@ def collect(args: argparse.Namespace) -> int:
 
 
 def bc(args: argparse.Namespace) -> int:
-    tree, inputs, targets = protocol.bc_tree(args)
+    tree, inputs, targets = learning_settings.bc_tree(args)
     t0 = time.perf_counter()
     actor, history = train_supervised(inputs, targets, tree["model"], tree["supervised"])
     out = save_supervised_run(args.out, actor, history, {"data": str(args.data), **settings.to_dict(tree)})
@@ -180,7 +180,7 @@ def bc(args: argparse.Namespace) -> int:
 
 
 def train_command(args: argparse.Namespace) -> int:
-    tree = protocol.train_tree(args)
+    tree = learning_settings.train_tree(args)
     resolved = {**settings.to_dict(tree), "actor": args.actor}
     t0 = time.perf_counter()
     try:
@@ -199,7 +199,7 @@ def train_command(args: argparse.Namespace) -> int:
 def reproduce_command(args: argparse.Namespace) -> int:
     from experiments.reproduce import reproduce
 
-    tree = protocol.reproduce_tree(args)
+    tree = learning_settings.reproduce_tree(args)
     t0 = time.perf_counter()
     report = reproduce(args.out, args.seeds, tree, backend=args.backend, address=args.address,
                        runs_per_process=args.runs_per_process)  # fmt: skip

@@ -34,11 +34,11 @@ from baselines.surge_cast import MemorySurgeCast
 from experiments import tuning
 from experiments.cache import cached_json, cached_unit
 from experiments.ceiling import ParameterVector
+from experiments.cem import Scorer, generation
+from experiments.executor import BACKENDS, run_units
 from experiments.judging import with_masked_twins
-from experiments.search import Scorer, generation
 from experiments.study import study_tree
 from experiments.training import method_file
-from experiments.units import BACKENDS, run_units
 from mcofis.config import DDPGConfig, MCOTSKConfig, SupervisedConfig, TrainConfig
 from mcofis.controller import ActorController
 from mcofis.model import MCOTSK

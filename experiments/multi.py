@@ -21,7 +21,7 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 
 from baselines import CONTROLLERS, FuzzyLevyTaxis
-from experiments import units as units_
+from experiments import executor
 from experiments.cache import cached_unit
 from experiments.judging import BLIND, judge_odour, with_masked_twins
 from experiments.settings import Tree, to_dict
@@ -145,7 +145,7 @@ def load_policy(folder: Path, method: str):
 def run_units(out: str | Path, cfg: MultiConfig, ddpg: DDPGConfig, log=print) -> dict[tuple[int, int, int], dict]:
     """Every unit of the grid, in turn or on Ray; returns {(N, K, seed): unit}."""
     units = [(n, k, s) for n in cfg.robots for k in cfg.sources for s in range(cfg.seeds)]
-    done = units_.run_units(run_unit, [(str(out), cfg, ddpg, *u) for u in units], cfg.backend, cfg.address,
+    done = executor.run_units(run_unit, [(str(out), cfg, ddpg, *u) for u in units], cfg.backend, cfg.address,
                             label=lambda a: f"unit N={a[3]}, K={a[4]}, seed {a[5]}", log=log)  # fmt: skip
     return {u: done[(str(out), cfg, ddpg, *u)] for u in units}
 

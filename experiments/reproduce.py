@@ -24,13 +24,13 @@ import numpy as np
 
 from baselines import FuzzyLevyTaxis, Straight, Upwind
 from experiments.cache import Stage
+from experiments.executor import BACKENDS, RUNS_PER_PROCESS, Shared, run_units
 from experiments.figures import plot_comparison, plot_diagnostics, plot_learning_curve, plot_trajectory
 from experiments.judging import blind_policies, cached_blind_search
-from experiments.protocol import WORLDS, ReproduceConfig, default_tree
+from experiments.learning_settings import WORLDS, ReproduceConfig, default_tree
 from experiments.report import summarise
 from experiments.settings import Tree, to_dict
 from experiments.training import Run, checkpoint_episode, load_history, run_trainings, save_supervised_run
-from experiments.units import BACKENDS, RUNS_PER_PROCESS, Shared, run_units
 from mcofis.config import DDPGConfig, TrainConfig
 from mcofis.controller import ActorController
 from mcofis.model import MCOTSK
@@ -193,7 +193,7 @@ def _evaluation(out: Path, base: dict, tree: Tree, train_env: SearchConfig, test
 
 
 def _seeds_unit(out: str, seeds: tuple[int, ...], tree: Shared, stacked: bool) -> dict:
-    """``run_seeds`` as a unit of ``experiments.units`` (on a Ray worker its log would go nowhere)."""
+    """``run_seeds`` as a unit of ``experiments.executor`` (on a Ray worker its log would go nowhere)."""
     return run_seeds(Path(out), seeds, tree.value, lambda *_: None, stacked)
 
 

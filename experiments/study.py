@@ -2,7 +2,7 @@
 
 A study is a module of ``experiments/`` with a function ``run_study(args) -> str`` that resolves its settings
 (``study_tree``: its defaults, ``--quick``'s sizes, ``--backend`` / ``--address``, then ``--set``), runs or resumes
-it into its folder (its units cached with ``experiments.cache``, in turn or on Ray with ``experiments.units``, and
+it into its folder (its units cached with ``experiments.cache``, in turn or on Ray with ``experiments.executor``, and
 judged with ``experiments.judging``) and returns what the command prints. ``odor-marl study NAME`` (and the
 top-level commands among them) is built from this table, so a new study is its module and its line here.
 Free of the library's imports: ``odor-marl --help`` reads it without loading numpy.

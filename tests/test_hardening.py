@@ -186,7 +186,7 @@ def test_the_command_line_starts_without_the_library():
 
     assert cli.NOISE_INTEGRATIONS == NOISE_INTEGRATIONS and cli.NOISE_DEFAULT == PlumeConfig.noise_integration
     assert set(cli.DEFAULT_POLICIES) <= set(CONTROLLERS)
-    assert cli.RUNS_PER_PROCESS == __import__("experiments.units").units.RUNS_PER_PROCESS
+    assert cli.RUNS_PER_PROCESS == __import__("experiments.executor").executor.RUNS_PER_PROCESS
     code = ("import sys; from experiments import cli\n"
             "try:\n    cli.build_parser().parse_args(['--help'])\nexcept SystemExit:\n    pass\n"
             "print(sorted(m for m in ('torch', 'numba', 'odor_marl', 'matplotlib', 'scipy') if m in sys.modules))")
@@ -204,7 +204,7 @@ def test_the_command_line_starts_without_the_library():
 def test_a_config_error_loads_neither_torch_nor_the_kernels(argv):
     """The one-line error comes from ``cli.check_settings`` before the command imports torch, numba or the
     plume's kernels (odor_marl's and mcofis's names load their modules on first use; the learning commands'
-    settings live in ``mcofis.config`` and ``experiments.protocol``)."""
+    settings live in ``mcofis.config`` and ``experiments.learning_settings``)."""
     import subprocess
     import sys
 

@@ -10,8 +10,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from experiments.executor import BACKENDS, RUNS_PER_PROCESS
 from experiments.settings import Tree, apply, field_names, parse_set
-from experiments.units import BACKENDS, RUNS_PER_PROCESS
 from experiments.variants import VARIANTS
 from mcofis.config import LEARNERS, DDPGConfig, MCOTSKConfig, SupervisedConfig, TrainConfig, learner_section
 from odor_marl.checks import check_choice, check_int, coerce_numbers
