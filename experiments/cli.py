@@ -138,7 +138,7 @@ def _study_parsers(sub) -> None:
     q.add_argument("--teacher-trials", type=int, default=None, help="teacher trials for the BC data (default 50)")
     q.add_argument("--world", choices=("paper", "paper_calibrated"), default=None,
                    help="the paper's literal world or the calibrated one (default paper)")  # fmt: skip
-    q.add_argument("--variant", default=None, help="a named variant (experiments/variants.py), e.g. 'TD3'")
+    q.add_argument("--variant", default=None, help="a named variant (experiments/paper/variants.py), e.g. 'TD3'")
     q.add_argument("--backend", choices=("sequential", "ray"), default="sequential",
                    help="run the seeds in turn or on Ray, same results (default: %(default)s)")  # fmt: skip
     q.add_argument("--address", default=None, help="a Ray cluster's address (default: ray.init() on this machine)")

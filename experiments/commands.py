@@ -197,7 +197,7 @@ def train_command(args: argparse.Namespace) -> int:
 
 
 def reproduce_command(args: argparse.Namespace) -> int:
-    from experiments.reproduce import reproduce
+    from experiments.paper.reproduce import reproduce
 
     tree = learning_settings.reproduce_tree(args)
     t0 = time.perf_counter()

@@ -11,8 +11,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from experiments.executor import BACKENDS, RUNS_PER_PROCESS
+from experiments.paper.variants import VARIANTS
 from experiments.settings import Tree, apply, field_names, parse_set
-from experiments.variants import VARIANTS
 from mcofis.config import LEARNERS, DDPGConfig, MCOTSKConfig, SupervisedConfig, TrainConfig, learner_section
 from odor_marl.checks import check_choice, check_int, coerce_numbers
 from odor_marl.config import make_config

@@ -33,23 +33,23 @@ class Study:
 
 STUDIES: dict[str, Study] = {
     "benchmark": Study("every baseline on every task that needs odour, against its blind ceiling",
-                       "experiments.benchmark:run_study", "results/benchmark", "BenchmarkConfig",
+                       "experiments.studies.benchmark:run_study", "results/benchmark", "BenchmarkConfig",
                        "every task at toy sizes (a few minutes; for CI)", units=True, top=True),
     "calibrate": Study("the calibrated world: the noise gain where the teacher reaches ~85 %",
-                       "experiments.calibration:run_study", "results/calibrate", "CalibrateConfig"),
+                       "experiments.studies.calibration:run_study", "results/calibrate", "CalibrateConfig"),
     "sensitivity": Study("success of memoryless control over the paper's unknowns",
-                         "experiments.sensitivity:run_study", "results/sensitivity", "SensitivityConfig"),
+                         "experiments.studies.sensitivity:run_study", "results/sensitivity", "SensitivityConfig"),
     "ablations": Study("variants of the reinforced stage, each a --set away, over the same seeds",
-                       "experiments.ablations:run_study", "results/ablations", "AblationConfig", units=True),
+                       "experiments.paper.ablations:run_study", "results/ablations", "AblationConfig", units=True),
     "ceiling": Study("the best memoryless controllers of the teacher's and the MCOTSK's form",
-                     "experiments.ceiling:run_study", "results/ceiling", "CeilingConfig"),
+                     "experiments.studies.ceiling:run_study", "results/ceiling", "CeilingConfig"),
     "multi": Study("N robots x K sources: the teacher, baselines, BC, BC + DDPG (shared, per robot), BC + "
-                   "centralised critic, RL only", "experiments.multi:run_study", "results/multi",
+                   "centralised critic, RL only", "experiments.studies.multi:run_study", "results/multi",
                    "MultiConfig (multi.*) or DDPGConfig (ddpg.*)", "a tiny grid at toy sizes (minutes; for CI)",
                    units=True, options=(("--reproduction", "an odor-marl reproduce folder of the same world, set "
                                          "beside the N = K = 1 cell"),)),
     "memory": Study("MCOTSK actors with memory trained by the framework on the benchmark's tasks: teacher, BC, "
-                    "BC + DDPG, RL only, CEM (and MADDPG), 5 seeds", "experiments.memory:run_study",
+                    "BC + DDPG, RL only, CEM (and MADDPG), 5 seeds", "experiments.studies.memory:run_study",
                     "results/memory", "MemoryConfig", "one task, two seeds at toy sizes (for CI)", units=True),
 }  # fmt: skip
 

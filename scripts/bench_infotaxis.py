@@ -16,7 +16,7 @@ import platform
 import statistics
 import time
 
-from experiments.benchmark import infotaxis_for
+from experiments.studies.benchmark import infotaxis_for
 from odor_marl import make_config
 from odor_marl.evaluation import record_plume, run_trials
 from odor_marl.io import write_json

@@ -22,7 +22,7 @@ import numpy as np
 from tqdm.auto import tqdm
 
 from baselines.fuzzy_levy_taxis import CHANGE_SETS, FuzzyLevyTaxis
-from experiments.cem import Scorer, generation, teacher_from_vector, teacher_start
+from experiments.studies.cem import Scorer, generation, teacher_from_vector, teacher_start
 from odor_marl import make_config
 from odor_marl.io import write_json
 

@@ -115,7 +115,7 @@ def controller_name(name: str) -> str:
 def controller(name: str):
     config = make_config(name)
     if name not in WHAT:
-        from experiments.benchmark import infotaxis_for
+        from experiments.studies.benchmark import infotaxis_for
         from odor_marl.likelihood import stored_detection_map
 
         return infotaxis_for(config, stored_detection_map(config), 0.1, space_aware=False)

@@ -18,7 +18,7 @@ import argparse
 import numpy as np
 from tqdm.auto import tqdm
 
-from experiments.cem import Scorer, generation
+from experiments.studies.cem import Scorer, generation
 from odor_marl import make_config
 from odor_marl.actions import levy_action
 from odor_marl.controllers import Sensed

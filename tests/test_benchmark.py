@@ -12,9 +12,9 @@ from baselines import FuzzyLevyTaxis, Straight, SurgeCast, Upwind
 from baselines.constant import ConstantAction
 from baselines.surge_cast import sweep_index
 from experiments import tuning
-from experiments.benchmark import ODOUR, POLICIES, QUICK, BenchmarkConfig, benchmark, judge
 from experiments.cli import main
 from experiments.judging import BLIND, masked
+from experiments.studies.benchmark import ODOUR, POLICIES, QUICK, BenchmarkConfig, benchmark, judge
 from odor_marl.actions import levy_action
 from odor_marl.config import make_config
 from odor_marl.controllers import OdourBlind
@@ -167,7 +167,7 @@ def test_benchmark_at_toy_size_writes_its_outputs_and_resumes(tmp_path, monkeypa
         assert unit["blind_ceiling"]["success"] >= unit["named_blind_ceiling"]["success"]
     text = (tmp_path / "benchmark.md").read_text()
     assert "| `search_lateral_v0` |" in text and "odour share" in text and (tmp_path / "fig_benchmark.png").exists()
-    monkeypatch.setattr("experiments.benchmark.evaluate_task", lambda *a, **k: pytest.fail("not resumed"))
+    monkeypatch.setattr("experiments.studies.benchmark.evaluate_task", lambda *a, **k: pytest.fail("not resumed"))
     assert benchmark(tmp_path, cfg, log=lambda _: None) == json.loads((tmp_path / "benchmark.json").read_text())
 
 

@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from experiments.report import over_seeds, paired_over_seeds, summarise
-from experiments.reproduce import arm_labels, default_tree
+from experiments.paper.report import over_seeds, paired_over_seeds, summarise
+from experiments.paper.reproduce import arm_labels, default_tree
 from experiments.settings import apply
 from odor_marl import make_config
 from odor_marl.core import FOUND, LEFT, TRUNCATED
@@ -189,7 +189,7 @@ COUNTS = {"teacher": [20, 22, 21, 22], "snapshot 0": [21, 21, 22, 21], "snapshot
 
 
 def _per_seed() -> dict[int, dict]:
-    """Per-seed results as ``experiments.reproduce`` builds them; each model solves the first k trials, so
+    """Per-seed results as ``experiments.paper.reproduce`` builds them; each model solves the first k trials, so
     McNemar's discordant pairs are sums of count differences."""
     per_seed = {}
     for s in range(4):

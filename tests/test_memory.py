@@ -156,8 +156,8 @@ def test_memory_surge_cast_decisions_by_hand():
 
 @pytest.mark.slow
 def test_memory_study_at_toy_size_trains_every_arm_and_judges_them(tmp_path):
-    from experiments.memory import QUICK as QUICK_MEMORY
-    from experiments.memory import MemoryConfig, memory_study
+    from experiments.studies.memory import QUICK as QUICK_MEMORY
+    from experiments.studies.memory import MemoryConfig, memory_study
 
     cfg = MemoryConfig(**{**QUICK_MEMORY, "seeds": 1, "benchmark": str(tmp_path / "none")})
     summary = memory_study(tmp_path, cfg, log=lambda _: None)
@@ -204,8 +204,8 @@ def test_numbers_in_exponent_notation_are_numbers_everywhere(tmp_path):
 def test_the_warm_up_arm_trains_its_actor_within_the_budget(tmp_path):
     """With a warm-up shorter than the run the warm-up arm's actor moves off its clone (the study's first run
     had a warm-up longer than its whole budget, and that arm was the clone)."""
-    from experiments.memory import QUICK as QUICK_MEMORY
-    from experiments.memory import MemoryConfig, memory_study
+    from experiments.studies.memory import QUICK as QUICK_MEMORY
+    from experiments.studies.memory import MemoryConfig, memory_study
 
     cfg = MemoryConfig(**{**QUICK_MEMORY, "seeds": 1, "benchmark": str(tmp_path / "none")})
     memory_study(tmp_path, cfg, log=lambda _: None)

@@ -8,8 +8,8 @@ import json
 import numpy as np
 import pytest
 
-from experiments.multi import MultiConfig, cell_envs, multi, run_units
 from experiments.settings import apply
+from experiments.studies.multi import MultiConfig, cell_envs, multi, run_units
 from mcofis.algorithms.ddpg import DDPGConfig
 from mcofis.trainer import TrainConfig, Trainer
 from odor_marl import make_config
@@ -55,7 +55,7 @@ def test_the_one_robot_one_source_cell_is_the_reproductions_world():
 
 @pytest.mark.slow
 def test_the_study_resumes_and_ray_gives_the_same_results(tmp_path):
-    from experiments.multi import default_tree
+    from experiments.studies.multi import default_tree
 
     tree = apply(default_tree(), TINY)
     summary = multi(tmp_path / "seq", tree, log=lambda *_: None)
@@ -77,8 +77,8 @@ def test_the_study_resumes_and_ray_gives_the_same_results(tmp_path):
 def test_multi_report_on_hand_made_units():
     """summarise_multi over two seeds of hand-made units: means, t-intervals and pooled Wilson counts; the
     report sets the N = K = 1 cell beside a reproduction's pooled successes."""
-    from experiments.multi import MultiConfig
-    from experiments.multi_report import markdown, summarise_multi
+    from experiments.studies.multi import MultiConfig
+    from experiments.studies.multi_report import markdown, summarise_multi
     from odor_marl.evaluation import wilson_interval
 
     def metrics(rate):

@@ -23,7 +23,7 @@ pytestmark = [pytest.mark.integration, pytest.mark.slow]  # a two-node cluster o
 
 ray = pytest.importorskip("ray")
 
-from experiments.reproduce import default_tree, reproduce  # noqa: E402
+from experiments.paper.reproduce import default_tree, reproduce  # noqa: E402
 from experiments.settings import apply  # noqa: E402
 
 SIZES = {"teacher_trials": 4, "episodes": 4, "snapshot_every": 2, "test_trials": 8, "ceiling_trials": 4}
@@ -96,7 +96,7 @@ def test_the_reproduction_on_a_cluster_equals_the_sequential_run(cluster, tmp_pa
 
 @pytest.mark.slow
 def test_the_ablations_on_a_cluster_equal_the_sequential_run(cluster, tmp_path):
-    from experiments.ablations import AblationConfig, ablations
+    from experiments.paper.ablations import AblationConfig, ablations
 
     cfg = AblationConfig(world="paper", seeds=1, variants=("paper", "rho 0.99 (authors)"), base=tuple(SIZES.items()))
     seq = ablations(tmp_path / "seq", cfg, log=lambda *_: None)
@@ -109,8 +109,8 @@ def test_the_ablations_on_a_cluster_equal_the_sequential_run(cluster, tmp_path):
 
 @pytest.mark.slow
 def test_the_multi_robot_study_on_a_cluster_equals_the_sequential_run(cluster, tmp_path):
-    from experiments.multi import default_tree as multi_tree
-    from experiments.multi import run_units
+    from experiments.studies.multi import default_tree as multi_tree
+    from experiments.studies.multi import run_units
 
     tiny = {"robots": [1, 2], "sources": [1], "seeds": 1, "teacher_trials": 4, "episodes": 4, "worlds": 2,
             "test_trials": 6, "methods": ["teacher", "bc", "bc + iddpg (shared)"]}  # fmt: skip

@@ -6,7 +6,7 @@ import json
 
 import pytest
 
-from experiments.reproduce import default_tree, reproduce
+from experiments.paper.reproduce import default_tree, reproduce
 from experiments.settings import apply
 from mcofis.trainer import Trainer
 

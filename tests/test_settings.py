@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from experiments.reproduce import default_tree, envs
+from experiments.paper.reproduce import default_tree, envs
 from experiments.settings import apply, field_names, parse_set
 
 

@@ -62,7 +62,7 @@ def test_odour_blind_masks_the_readings_and_nothing_else():
 
 @pytest.mark.slow
 def test_sensitivity_map_small(tmp_path):
-    from experiments.sensitivity import SensitivityConfig, sensitivity
+    from experiments.studies.sensitivity import SensitivityConfig, sensitivity
 
     result = sensitivity(tmp_path, SensitivityConfig(gains=(1.0, 5.0), trials=6), progress=False)
     cells = [r["cell"] for r in result["rows"]]
@@ -75,7 +75,7 @@ def test_sensitivity_map_small(tmp_path):
 
 @pytest.mark.slow
 def test_ablations_small(tmp_path):
-    from experiments.ablations import AblationConfig, ablations, folder_name
+    from experiments.paper.ablations import AblationConfig, ablations, folder_name
 
     cfg = AblationConfig(world="paper", seeds=2, variants=("paper", "rho 0.99 (authors)"), base=tuple(TOY.items()))
     result = ablations(tmp_path, cfg, log=lambda *_: None)
@@ -90,7 +90,7 @@ def test_ablations_small(tmp_path):
 
 @pytest.mark.slow
 def test_ceiling_small(tmp_path):
-    from experiments.ceiling import CeilingConfig, ceiling
+    from experiments.studies.ceiling import CeilingConfig, ceiling
 
     cfg = CeilingConfig(trials=8, held_out=8, iterations=1, population=3, elite=1)
     result = ceiling(tmp_path, cfg)
@@ -105,7 +105,7 @@ def test_ceiling_small(tmp_path):
 def test_cells_resume_only_what_did_not_change(tmp_path):
     """A rerun reuses a cell only with the same settings, controllers and world: adding a controller or
     changing a cell's world recomputes (the cache once lacked a newly added controller)."""
-    from experiments.cells import run_cells
+    from experiments.studies.cells import run_cells
 
     path = tmp_path / "cells.json"
     cells = {"calm": make_config("paper_test", noise_gain=1.0), "wild": make_config("paper_test", noise_gain=5.0)}
@@ -122,7 +122,7 @@ def test_cells_resume_only_what_did_not_change(tmp_path):
 @pytest.mark.parametrize("damage", [5.0, float("nan"), -1.0, "null", "not json"])
 def test_a_damaged_cell_cache_is_recomputed_not_reported(tmp_path, damage):
     """A cached cell edited by hand (a rate of 500 %, NaN or -100 %) or a damaged file is never trusted."""
-    from experiments.cells import run_cells
+    from experiments.studies.cells import run_cells
 
     path = tmp_path / "cells.json"
     cells = {"calm": make_config("paper_test", noise_gain=1.0)}

@@ -8,7 +8,7 @@ import json
 import numpy as np
 import pytest
 
-from experiments.calibration import CalibrateConfig, calibrate, crossing
+from experiments.studies.calibration import CalibrateConfig, calibrate, crossing
 from odor_marl.config import CALIBRATED_NOISE_GAIN, make_config
 from odor_marl.seeds import (
     CALIBRATION_FIRST,

@@ -158,7 +158,7 @@ def multi(out: str | Path, tree: Tree, log=print, reproduction: str | Path | Non
     """Run (or resume) the study into ``out``: units, ``summary.json``, ``report.md`` and the figures;
     ``reproduction``: the folder of an ``odor-marl reproduce`` run in the same world, whose results the
     report sets beside the N = K = 1 cell."""
-    from experiments.multi_report import summarise_multi, write_outputs
+    from experiments.studies.multi_report import summarise_multi, write_outputs
 
     out = Path(out)
     cfg = tree["multi"]

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from experiments.report import over_seeds
+from experiments.paper.report import over_seeds
 from odor_marl.evaluation import wilson_interval
 from odor_marl.io import atomic_path, write_json
 

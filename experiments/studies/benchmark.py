@@ -34,7 +34,6 @@ import numpy as np
 from baselines import FuzzyLevyTaxis, SurgeCast
 from baselines.infotaxis import Infotaxis
 from experiments import tuning
-from experiments.benchmark_report import task_picture, write_report
 from experiments.cache import cached_unit
 from experiments.executor import BACKENDS, run_units
 from experiments.judging import (
@@ -47,6 +46,7 @@ from experiments.judging import (
     search_blind,
     with_masked_twins,
 )
+from experiments.studies.benchmark_report import task_picture, write_report
 from experiments.study import study_tree
 from odor_marl import numerics
 from odor_marl.checks import check_choice, check_int, check_number, coerce_numbers
@@ -207,7 +207,7 @@ def benchmark(out: str | Path, cfg: BenchmarkConfig, log=print) -> dict:
 
 def run_study(args: Namespace) -> str:
     """``odor-marl benchmark``: every task into its folder; the summary table."""
-    from experiments.benchmark_report import summary_table
+    from experiments.studies.benchmark_report import summary_table
 
     tree, out = study_tree(args, {"benchmark": BenchmarkConfig()}, QUICK)
     t0 = time.perf_counter()

@@ -19,7 +19,7 @@ import numpy as np
 from scipy.optimize import isotonic_regression
 
 from baselines import CONTROLLERS
-from experiments.cells import run_cells
+from experiments.studies.cells import run_cells
 from experiments.study import study_tree
 from odor_marl.checks import check_int, check_number, coerce_numbers
 from odor_marl.config import make_config

@@ -1,6 +1,6 @@
 """``odor-marl study ablations``: which changes to the reinforced stage help, each a ``--set`` away.
 
-Every variant (``experiments.variants``) runs the whole protocol (``experiments.reproduce``) on the same
+Every variant (``experiments.paper.variants``) runs the whole protocol (``experiments.paper.reproduce``) on the same
 seeds in the same world, on validation trials by default (``odor_marl.seeds``): a variant chosen here is
 then reported on the test trials it never saw (``odor-marl reproduce --variant NAME``).
 
@@ -22,11 +22,11 @@ import numpy as np
 
 from experiments.executor import Shared, run_units
 from experiments.learning_settings import AblationConfig, default_tree
-from experiments.report import over_seeds, paired_over_seeds
-from experiments.reproduce import reproduce
+from experiments.paper.report import over_seeds, paired_over_seeds
+from experiments.paper.reproduce import reproduce
+from experiments.paper.variants import VARIANTS
 from experiments.settings import apply
 from experiments.study import study_tree
-from experiments.variants import VARIANTS
 from odor_marl.io import atomic_path, write_json
 
 

@@ -24,7 +24,7 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 
 from baselines import FuzzyLevyTaxis, Straight, SurgeCast, Upwind
-from experiments.cells import run_cells
+from experiments.studies.cells import run_cells
 from experiments.study import study_tree
 from mcofis.config import SupervisedConfig
 from mcofis.controller import ActorController

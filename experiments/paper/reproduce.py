@@ -28,7 +28,7 @@ from experiments.executor import BACKENDS, RUNS_PER_PROCESS, Shared, run_units
 from experiments.figures import plot_comparison, plot_diagnostics, plot_learning_curve, plot_trajectory
 from experiments.judging import blind_policies, cached_blind_search
 from experiments.learning_settings import WORLDS, ReproduceConfig, default_tree
-from experiments.report import summarise
+from experiments.paper.report import summarise
 from experiments.settings import Tree, to_dict
 from experiments.training import Run, checkpoint_episode, load_history, run_trainings, save_supervised_run
 from mcofis.config import DDPGConfig, TrainConfig

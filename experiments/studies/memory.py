@@ -33,10 +33,10 @@ import torch
 from baselines.surge_cast import MemorySurgeCast
 from experiments import tuning
 from experiments.cache import cached_json, cached_unit
-from experiments.ceiling import ParameterVector
-from experiments.cem import Scorer, generation
 from experiments.executor import BACKENDS, run_units
 from experiments.judging import with_masked_twins
+from experiments.studies.ceiling import ParameterVector
+from experiments.studies.cem import Scorer, generation
 from experiments.study import study_tree
 from experiments.training import method_file
 from mcofis.config import DDPGConfig, MCOTSKConfig, SupervisedConfig, TrainConfig
@@ -252,7 +252,7 @@ def run_unit(out: str, cfg: MemoryConfig, name: str, seed: int) -> dict:
 
 def memory_study(out: str | Path, cfg: MemoryConfig, log=print) -> dict:
     """Run (or resume) every task and seed into ``out``; writes ``summary.json`` and ``report.md``."""
-    from experiments.memory_report import summarise_memory, write_memory_report
+    from experiments.studies.memory_report import summarise_memory, write_memory_report
 
     out = Path(out)
     write_json(out / "config.json", {"memory": asdict(cfg), "numerics": numerics.record()})

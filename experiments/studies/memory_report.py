@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from experiments.judging import masked
-from experiments.report import over_seeds, paired_over_seeds
+from experiments.paper.report import over_seeds, paired_over_seeds
 from odor_marl.evaluation import mcnemar
 from odor_marl.io import atomic_path, write_json
 

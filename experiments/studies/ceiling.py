@@ -1,7 +1,7 @@
 """``odor-marl study ceiling``: how well can memoryless (C_t, dC_t) -> (alpha, beta, mu) control do at all?
 
 The room RL has above the teacher is bounded by the best controller of the actor's own kind. This study
-searches two families by the cross-entropy method (``experiments.cem``) on calibration trials of the
+searches two families by the cross-entropy method (``experiments.studies.cem``) on calibration trials of the
 world's test env (``odor_marl.seeds.CEILING_FIRST`` onwards, used by nothing else): the teacher's form
 with three reading sets (9 fuzzy rules, 32 numbers), and every parameter of an MCOTSK started at the
 behaviour-cloned actor (120 numbers for 10 rules). Each search's final mean is then scored on held-out trials (by
@@ -22,7 +22,7 @@ import torch
 from tqdm.auto import tqdm
 
 from baselines import FuzzyLevyTaxis, Straight, Upwind
-from experiments.cem import Scorer, generation, teacher_from_vector, teacher_start
+from experiments.studies.cem import Scorer, generation, teacher_from_vector, teacher_start
 from experiments.study import study_tree
 from mcofis.config import SupervisedConfig
 from mcofis.controller import ActorController
