@@ -15,7 +15,7 @@ import torch
 
 torch.set_num_threads(1)
 # Ray (the studies' backend; tests/test_ray_cluster.py starts a cluster): one token for the suite's drivers, nodes
-# and workers, so that no test reads or writes ~/.ray/auth_token.
+# and workers, so that no test reads or writes ~/.ray/auth_token (scripts/test.sh sets one for all its steps).
 os.environ.setdefault("RAY_AUTH_TOKEN", secrets.token_hex(32))
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
