@@ -93,6 +93,9 @@ class Trainer:
             module, name = factory.split(":")
             factory = getattr(importlib.import_module(module), name)
         self.learner_config = learner_config if learner_config is not None else config_type()
+        if not isinstance(self.learner_config, config_type):
+            raise ValueError(f"algorithm = {cfg.algorithm!r} takes a {config_type.__name__}, not a "
+                             f"{type(self.learner_config).__name__}")  # fmt: skip
         self.search, self.runs = search, len(self.configs)
         self.learner: Learner = factory(actors, search, self.learner_config, self.configs, vectorised)
         self.groups = self.learner.groups

@@ -31,11 +31,13 @@ def test_every_registered_learner_is_a_learner_and_names_its_section(grid_actor)
     assert {"ddpg", "maddpg"} <= set(LEARNERS)
 
 
-def test_an_unknown_learner_is_refused_by_name():
+def test_an_unknown_learner_or_a_foreign_config_is_refused_by_name(grid_actor):
     with pytest.raises(ValueError, match="algorithm = 'ppo' is not one of"):
         TrainConfig(algorithm="ppo")
     with pytest.raises(ValueError, match="algorithm"):
         learner_section("ppo")
+    with pytest.raises(ValueError, match="algorithm = 'ddpg' takes a DDPGConfig, not a TrainConfig"):
+        Trainer(grid_actor(), make_config("paper", max_steps=5), TrainConfig(), TrainConfig())
 
 
 def test_maddpg_trains_one_run_at_a_time(grid_actor):
