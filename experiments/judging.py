@@ -89,6 +89,13 @@ def judge_odour(success: dict[str, np.ndarray], policies: Iterable[str], blind: 
     """The judged evaluation of every report: per policy its odour share against its masked twin on the same
     trials (``success``: per-trial outcomes by name, twins included), and the blind ceiling, the best of the
     ``blind`` policies and of every policy's masked twin."""
+    policies = list(policies)
     shares = {name: odour_share(success[name], success[masked(name)]) for name in policies}
+    return shares, blind_ceiling(success, policies, blind)
+
+
+def blind_ceiling(success: dict[str, np.ndarray], policies: Iterable[str], blind: Iterable[str]) -> dict:
+    """The best success rate of the ``blind`` policies and of every policy's masked twin (``success``: per-trial
+    outcomes by name)."""
     rates = {name: float(np.mean(success[name])) for name in blind}
-    return shares, ceiling(rates | {masked(name): s["masked_success"] for name, s in shares.items()})
+    return ceiling(rates | {masked(name): float(np.mean(success[masked(name)])) for name in policies})

@@ -115,21 +115,24 @@ class MCOTSK(nn.Module):
         """Eq. 1 in the log domain: (..., N, M) log mu_{n,m} of standardised inputs z (..., M)."""
         return log_memberships(z, self.centres, self.widths)
 
+    def _drop_u(self, lead: torch.Size, drop_u: torch.Tensor | None) -> torch.Tensor | None:
+        """DropRule's uniforms (*lead, N) in training, ``drop_u`` or drawn from torch's global generator; None in
+        evaluation or without DropRule."""
+        if not self.training or self.config.drop_rule == 0:
+            return None
+        return torch.rand(*lead, self.config.n_rules) if drop_u is None else drop_u
+
     def firing(self, z: torch.Tensor, drop_u: torch.Tensor | None = None) -> torch.Tensor:
-        """Eqs. 2-3 (``firing_levels``) of standardised inputs z (..., M) -> theta3 (..., N); in training with
-        DropRule (``drop_u`` drawn from torch's global generator when not given)."""
-        if self.training and self.config.drop_rule > 0 and drop_u is None:
-            drop_u = torch.rand(*z.shape[:-1], self.config.n_rules)
-        return firing_levels(self.log_memberships(z), self.config, drop_u if self.training else None)
+        """Eqs. 2-3 (``firing_levels``) of standardised inputs z (..., M) -> theta3 (..., N), with DropRule in
+        training (``_drop_u``)."""
+        return firing_levels(self.log_memberships(z), self.config, self._drop_u(z.shape[:-1], drop_u))
 
     def forward(self, x: torch.Tensor, drop_u: torch.Tensor | None = None) -> torch.Tensor:
         """Raw inputs (..., M) -> actions (..., P) in [-1, 1]. In training, DropRule drops rule n of a sample
         where ``drop_u`` (..., N), uniform on [0, 1), is below ``drop_rule`` (drawn from torch's global generator
         when not given)."""
-        if self.training and self.config.drop_rule > 0 and drop_u is None:
-            drop_u = torch.rand(*x.shape[:-1], self.config.n_rules)
         params = {**dict(self.named_parameters()), **dict(self.named_buffers())}
-        return mcotsk_pass(params, x, self.config, drop_u if self.training else None)
+        return mcotsk_pass(params, x, self.config, self._drop_u(x.shape[:-1], drop_u))
 
     def physical(self, x: torch.Tensor) -> torch.Tensor:
         """Actions rescaled from [-1, 1] to ``output_bounds`` (e.g. mu, alpha, beta)."""

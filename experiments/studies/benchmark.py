@@ -38,9 +38,9 @@ from experiments.cache import cached_unit
 from experiments.executor import BACKENDS, run_units
 from experiments.judging import (
     BLIND,
+    blind_ceiling,
     blind_policies,
     ceiling,
-    judge_odour,
     masked,
     odour_share,
     search_blind,
@@ -154,7 +154,7 @@ def judge(raw: dict[str, Trials], cfg: BenchmarkConfig) -> dict:
             "overhead_median": float(np.median(t.overhead[t.success])) if steps.size else None,
             **odour_share(t.success, blind.success), "outcomes": t.success.astype(int).tolist(),
         }  # fmt: skip
-    _, strict = judge_odour({m: t.success for m, t in raw.items()}, ODOUR, BLIND)
+    strict = blind_ceiling({m: t.success for m, t in raw.items()}, ODOUR, BLIND)
     best = max(ODOUR, key=lambda m: rows[m]["success"])
     rules = {"ceiling": strict["success"] <= cfg.ceiling_max, "odour": rows[best]["success"] >= cfg.odour_min}
     named = ceiling({m: rows[m]["success"] for m in BLIND})
