@@ -121,14 +121,15 @@ def run_trainings(runs: list[Run], search: SearchConfig, ddpg: DDPGConfig, resum
                 _save_snapshots(trainer, k, run.out, trainer.episode)
             save_tensors(run.out / "checkpoint.pt", CHECKPOINT_FILE, CHECKPOINT_VERSION,
                          {"trainer": trainer.run_state_dict(k), "config": resolved})  # fmt: skip
-            write_rewards(run.out, trainer.histories[k], figure=trainer.episode in trainer.snapshots[k])
+            write_rewards(run.out, trainer.histories[k], figure=trainer.episode in trainer.snapshots[k],
+                          stats=trainer.learner.EPISODE_STATS)  # fmt: skip
             if writer is not None:
                 writer.add_scalar("episode_reward", float(rewards[k].mean()), trainer.episode)
         bar.update(rewards.size)
         bar.set_postfix(reward=f"{rewards.mean():.1f}")
     bar.close()
     for k, run in enumerate(runs):
-        write_rewards(run.out, trainer.histories[k])
+        write_rewards(run.out, trainer.histories[k], stats=trainer.learner.EPISODE_STATS)
         final = trainer.snapshots[k][trainer.episode]
         for i, state in enumerate(final):  # the trained actor(s) under a name that needs no episode number
             save_actor(run.out / ("actor.pt" if len(final) == 1 else f"actor_robot{i}.pt"), actors[0].config, state)
@@ -238,9 +239,11 @@ def _tensorboard(out: Path):
     return SummaryWriter(str(out / "tensorboard"))
 
 
-def write_rewards(out: Path, history: dict, window: int = 20, figure: bool = True) -> None:
+def write_rewards(out: Path, history: dict, window: int = 20, figure: bool = True,
+                  stats: tuple[str, ...] = ("noise_std",)) -> None:  # fmt: skip
     """``rewards.csv`` (episode, reward, mean of the last ``window``), ``learning.csv`` (per batch of
-    episodes: mean noise-free action, exploration std) and, with ``figure``, ``fig4_rewards.png``."""
+    episodes: mean noise-free action and the learner's ``stats``, ``Learner.EPISODE_STATS``: DDPG's exploration
+    std) and, with ``figure``, ``fig4_rewards.png``."""
     r = np.asarray(history["episode_reward"])
     running = np.array([r[max(0, k - window + 1) : k + 1].mean() for k in range(len(r))])
     with atomic_path(out / "rewards.csv") as tmp, tmp.open("w", newline="") as f:
@@ -250,8 +253,8 @@ def write_rewards(out: Path, history: dict, window: int = 20, figure: bool = Tru
     with atomic_path(out / "learning.csv") as tmp, tmp.open("w", newline="") as f:
         w = csv.writer(f)
         width = len(history["action_mean"][0]) if history["action_mean"] else 0
-        w.writerow(["batch", *(f"action_mean_{j}" for j in range(width)), "noise_std"])
-        for k, (a, s) in enumerate(zip(history["action_mean"], history["noise_std"], strict=True)):
-            w.writerow([k, *(f"{x:.4f}" for x in a), f"{s:.4f}"])
+        w.writerow(["batch", *(f"action_mean_{j}" for j in range(width)), *stats])
+        for k, row in enumerate(zip(history["action_mean"], *(history[s] for s in stats), strict=True)):
+            w.writerow([k, *(f"{x:.4f}" for x in row[0]), *(f"{s:.4f}" for s in row[1:])])
     if figure:
         plot_rewards(r, out / "fig4_rewards.png", window)

@@ -69,6 +69,28 @@ class SupervisedConfig:
 
 
 @dataclass(frozen=True)
+class DAggerConfig:
+    """DAgger (``mcofis.dagger``): up to ``iterations`` rounds of ``trials`` episodes each after the teacher's own
+    data; round i (1-based) lets the teacher act with probability ``beta * beta_decay ** (i - 1)`` per robot and
+    step, the student otherwise; stop once the student's calibration success is within ``tolerance`` of the
+    teacher's (rates in [0, 1])."""
+
+    iterations: int = 6
+    trials: int = 100
+    beta: float = 0.5
+    beta_decay: float = 0.5
+    tolerance: float = 0.02
+
+    def __post_init__(self) -> None:
+        coerce_numbers(self)
+        check_int("iterations", self.iterations, 0, 1000)
+        check_int("trials", self.trials, 1, 10**6)
+        check_number("beta", self.beta, 0.0, 1.0)
+        check_number("beta_decay", self.beta_decay, 0.0, 1.0)
+        check_number("tolerance", self.tolerance, 0.0, 1.0)
+
+
+@dataclass(frozen=True)
 class DDPGConfig:
     """Hyperparameters. From the paper: buffer 5,000, batch 32, actor lr 1e-4, critic lr 2e-3, rho 0.9.
     From the authors' code: gamma 0.9, exploration noise std 1.0 decaying by 1e-4 per learning step to
@@ -115,6 +137,67 @@ class DDPGConfig:
         check_bool("twin_critics", self.twin_critics)
 
 
+@dataclass(frozen=True)
+class PPOConfig:
+    """PPO from the clone (``mcofis.algorithms.ppo``; the paper has no PPO). CleanRL's continuous-control settings
+    where they carry over: gamma 0.99, GAE lambda 0.95, clip 0.2, value coefficient 0.5, gradient norm 0.5, lr
+    3e-4; ``epochs`` passes of ``minibatches`` per batch of episodes; ``log_std``: the Gaussian's initial log
+    standard deviation in the [-1, 1] action space; ``anchor`` (decaying by ``anchor_decay`` per batch): the
+    weight of the squared distance to the starting actor's mean; ``hidden``: the value network's width."""
+
+    lr: float = 3e-4
+    value_lr: float = 1e-3
+    gamma: float = 0.99
+    gae_lambda: float = 0.95
+    clip: float = 0.2
+    epochs: int = 4
+    minibatches: int = 8
+    log_std: float = -1.0
+    entropy_coef: float = 0.0
+    value_coef: float = 0.5
+    max_grad_norm: float = 0.5
+    anchor: float = 1.0
+    anchor_decay: float = 0.9
+    hidden: int = 64
+
+    def __post_init__(self) -> None:
+        coerce_numbers(self)
+        check_number("lr", self.lr, 0.0, 1.0, low_open=True)
+        check_number("value_lr", self.value_lr, 0.0, 1.0, low_open=True)
+        check_number("gamma", self.gamma, 0.0, 1.0)
+        check_number("gae_lambda", self.gae_lambda, 0.0, 1.0)
+        check_number("clip", self.clip, 0.0, 10.0, low_open=True)
+        check_int("epochs", self.epochs, 1, 1000)
+        check_int("minibatches", self.minibatches, 1, 10**5)
+        check_number("log_std", self.log_std, -10.0, 2.0)
+        check_number("entropy_coef", self.entropy_coef, 0.0, 10.0)
+        check_number("value_coef", self.value_coef, 0.0, 100.0)
+        check_number("max_grad_norm", self.max_grad_norm, 0.0, 1e6, low_open=True)
+        check_number("anchor", self.anchor, 0.0, 1e6)
+        check_number("anchor_decay", self.anchor_decay, 0.0, 1.0)
+        check_int("hidden", self.hidden, 1, 10**5)
+
+
+@dataclass(frozen=True)
+class ESConfig:
+    """Evolution strategies from the clone (``mcofis.algorithms.es``; OpenAI-ES, Salimans et al. 2017):
+    ``pairs`` antithetic pairs of perturbations per generation, of standard deviation ``sigma`` on every actor
+    parameter; Adam with step ``lr`` on the centred-rank gradient estimate; ``fitness``: a world's episode
+    return (mean over its robots) or whether a robot of it found a source."""
+
+    pairs: int = 16
+    sigma: float = 0.05
+    lr: float = 0.02
+    fitness: str = "return"
+
+    def __post_init__(self) -> None:
+        coerce_numbers(self)
+        check_int("pairs", self.pairs, 1, 10**5)
+        check_number("sigma", self.sigma, 0.0, 10.0, low_open=True)
+        check_number("lr", self.lr, 0.0, 10.0, low_open=True)
+        check_choice("fitness", self.fitness, ("return", "success"))
+
+
 SHARING = ("shared", "per_agent")
 
 #: The trainer's learners: name -> (config class, factory), the factory ``make_learner(actors, search, config, runs,
@@ -124,6 +207,8 @@ SHARING = ("shared", "per_agent")
 LEARNERS: dict[str, tuple[type, object]] = {
     "ddpg": (DDPGConfig, "mcofis.algorithms.ddpg:make_learner"),
     "maddpg": (DDPGConfig, "mcofis.algorithms.maddpg:make_learner"),
+    "ppo": (PPOConfig, "mcofis.algorithms.ppo:make_learner"),
+    "es": (ESConfig, "mcofis.algorithms.es:make_learner"),
 }
 
 
@@ -163,4 +248,5 @@ class TrainConfig:
                 raise ValueError(f"{name} = {getattr(self, name)} must be a multiple of worlds = {self.worlds}")
 
 
-__all__ = ["LEARNERS", "SHARING", "learner_section", "DDPGConfig", "MCOTSKConfig", "SupervisedConfig", "TrainConfig"]
+__all__ = ["LEARNERS", "SHARING", "learner_section", "DAggerConfig", "DDPGConfig", "ESConfig", "MCOTSKConfig",
+           "PPOConfig", "SupervisedConfig", "TrainConfig"]

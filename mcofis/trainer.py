@@ -101,6 +101,7 @@ class Trainer:
         self.groups = self.learner.groups
         self.core = _training_core(search, cfg, self.runs * cfg.worlds, actors[0])
         self.episode = 0
+        self.robot_steps = np.zeros(self.runs, np.int64)  # per run: robots that acted, summed over steps
         self.histories = [_new_history(self.learner) for _ in range(self.runs)]
         self.snapshots: list[dict[int, list[dict]]] = [{0: self._actor_states(k)} for k in range(self.runs)]
 
@@ -115,7 +116,8 @@ class Trainer:
         """``worlds`` training episodes of every run at once; returns each one's total reward (mean over robots),
         (S, worlds)."""
         cfg, b, runs, n, g = self.config, self.config.worlds, self.runs, self.search.n_robots, len(self.groups)
-        seeds = np.concatenate([training_seeds(c.seed, self.episode, b) for c in self.configs])
+        world_seeds = getattr(self.learner, "world_seeds", training_seeds)  # a learner may choose its episodes
+        seeds = np.concatenate([world_seeds(c.seed, self.episode, b) for c in self.configs])
         plume_seeds = np.repeat([c.seed for c in self.configs], b) if cfg.reuse_plume else None
         total = np.zeros((runs, b, n))
         clean: list[list[np.ndarray]] = [[] for _ in range(runs)]
@@ -126,6 +128,7 @@ class Trainer:
                 for j, robots in enumerate(self.groups):
                     self.learner.observe(k * g + j, run_step, robots)
             total += step.reward.reshape(runs, b, n)
+            self.robot_steps += step.running.reshape(runs, b * n).sum(1)
             for _ in range(cfg.updates_per_step):
                 stats = self.learner.update(np.repeat(active, g))
                 for k in np.flatnonzero(active):
@@ -163,8 +166,10 @@ class Trainer:
         return act
 
     def run_state_dict(self, run: int = 0) -> dict:
-        """Run ``run``'s state: its learners and DropRule stream, the episode counter, history and snapshots."""
+        """Run ``run``'s state: its learners and DropRule stream, the episode and robot-step counters, history and
+        snapshots."""
         return {**self.learner.run_state_dict(run), "episode": self.episode,
+                "robot_steps": int(self.robot_steps[run]),
                 "history": copy.deepcopy(self.histories[run]),
                 "snapshots": copy.deepcopy(self.snapshots[run])}  # fmt: skip
 
@@ -176,6 +181,7 @@ class Trainer:
             self.learner.load_run_state_dict(k, state)
             self.histories[k] = copy.deepcopy(state["history"])
             self.snapshots[k] = copy.deepcopy(state["snapshots"])
+            self.robot_steps[k] = state.get("robot_steps", 0)  # checkpoints before the counter: 0
         self.episode = states[0]["episode"]
 
 

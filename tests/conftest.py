@@ -47,3 +47,27 @@ def load_example():
         return module
 
     return load
+
+
+@pytest.fixture(scope="session")
+def memory_teacher():
+    """A memory surge-cast teacher on ``search_lateral_v0``'s memory-actor env (``experiments.studies.memory``)."""
+    from experiments.studies.memory import memory_envs, teacher_of
+
+    env, _ = memory_envs("search_lateral_v0", 0.1, 75.0)
+    return teacher_of(env, {"surge_time": 2.0, "amplitude": 4.0, "growth": 0.25, "cast_angle": 75.0})
+
+
+@pytest.fixture(scope="session")
+def memory_clone(memory_teacher):
+    """(a small MCOTSK cloned from ``memory_teacher`` on 10 episodes, its training env)."""
+    from experiments.studies.memory import actor_config, memory_envs
+    from mcofis.config import SupervisedConfig
+    from mcofis.supervised import train_supervised
+    from odor_marl.datasets import collect_pairs
+
+    env, _ = memory_envs("search_lateral_v0", 0.1, 75.0)
+    pairs = collect_pairs(memory_teacher, env, 10, 0)
+    clone, _ = train_supervised(pairs["state"], pairs["action"], actor_config(env, 6),
+                                SupervisedConfig(seed=0, max_epochs=30))  # fmt: skip
+    return clone, env

@@ -11,7 +11,7 @@ import pytest
 import torch
 
 from mcofis.algorithms.learner import Learner
-from mcofis.config import LEARNERS, DDPGConfig, TrainConfig, learner_section
+from mcofis.config import LEARNERS, DDPGConfig, PPOConfig, TrainConfig, learner_section
 from mcofis.trainer import Trainer
 from odor_marl import make_config
 
@@ -22,20 +22,22 @@ def test_every_registered_learner_is_a_learner_and_names_its_section(grid_actor)
         if isinstance(factory, str):  # the library's own are named, loaded on first use
             module, function = factory.split(":")
             factory = getattr(importlib.import_module(module), function)
-        learner = factory([grid_actor()], search, config_type(), [TrainConfig(algorithm=name)], None)
+        run = TrainConfig(algorithm=name, worlds=32, episodes=32, snapshot_every=32)  # ES: 2 x pairs | worlds
+        learner = factory([grid_actor()], search, config_type(), [run], None)
         missing = [m for m in dir(Learner) if not m.startswith("_") and not hasattr(learner, m)]
         assert not missing, (name, missing)
         assert all(hasattr(learner, a) for a in ("groups", "STEP_STATS", "EPISODE_STATS", "needs_state")), name
         assert learner_section(name) == config_type.__name__.removesuffix("Config").lower()
     assert learner_section("ddpg") == "ddpg" and learner_section("maddpg") == "ddpg"
-    assert {"ddpg", "maddpg"} <= set(LEARNERS)
+    assert {"ddpg", "maddpg", "ppo", "es"} <= set(LEARNERS)
+    assert learner_section("ppo") == "ppo" and learner_section("es") == "es"
 
 
 def test_an_unknown_learner_or_a_foreign_config_is_refused_by_name(grid_actor):
-    with pytest.raises(ValueError, match="algorithm = 'ppo' is not one of"):
-        TrainConfig(algorithm="ppo")
+    with pytest.raises(ValueError, match="algorithm = 'sac' is not one of"):
+        TrainConfig(algorithm="sac")
     with pytest.raises(ValueError, match="algorithm"):
-        learner_section("ppo")
+        learner_section("sac")
     with pytest.raises(ValueError, match="algorithm = 'ddpg' takes a DDPGConfig, not a TrainConfig"):
         Trainer(grid_actor(), make_config("paper", max_steps=5), TrainConfig(), TrainConfig())
 
@@ -47,17 +49,19 @@ def test_maddpg_trains_one_run_at_a_time(grid_actor):
         Trainer([grid_actor(0), grid_actor(1)], search, None, configs)
 
 
-@pytest.mark.parametrize("algorithm", sorted(LEARNERS))
+@pytest.mark.parametrize("algorithm", ["ddpg", "maddpg", "ppo"])
 def test_the_exploration_distribution_is_the_noise_explore_draws(algorithm, grid_actor):
-    """``distribution``: N(act(obs), noise_std^2) per action; ``explore`` draws from it (then clips to [-1, 1]):
-    with std 0.05 around the grid actor's actions the clip is rare, and 4,000 draws match its mean and std."""
-    trainer = Trainer(grid_actor(), make_config("paper"), DDPGConfig(noise_std=0.05, noise_min=0.05),
-                      TrainConfig(algorithm=algorithm))  # fmt: skip
+    """``distribution``: N(act(obs), std^2) per action (DDPG's noise std; PPO's learned log-std); ``explore``
+    draws from it (the env then clips to [-1, 1]): with std 0.05 around the grid actor's actions the clip is
+    rare, and 4,000 draws match its mean and std."""
+    config = PPOConfig(log_std=float(np.log(0.05))) if algorithm == "ppo" else DDPGConfig(noise_std=0.05,
+                                                                                         noise_min=0.05)  # fmt: skip
+    trainer = Trainer(grid_actor(), make_config("paper"), config, TrainConfig(algorithm=algorithm))
     obs = np.array([[[2.0, 0.5]]], np.float32)  # (B = 1, n = 1, D = 2)
     mean = trainer.learner.act(obs[None])[0]
     dist = trainer.learner.distribution(0, torch.from_numpy(obs))
-    np.testing.assert_allclose(dist.mean.numpy(), mean, rtol=0, atol=1e-7)
-    np.testing.assert_allclose(dist.stddev.numpy(), 0.05)
+    np.testing.assert_allclose(dist.mean.detach().numpy(), mean, rtol=0, atol=1e-7)
+    np.testing.assert_allclose(dist.stddev.detach().numpy(), 0.05, rtol=1e-6)
     assert (np.abs(mean) < 0.8).all()
     draws = np.stack([trainer.learner.explore(0, mean) for _ in range(4000)])
     np.testing.assert_allclose(draws.mean(0), mean, atol=0.004)  # 4 standard errors of 0.05 / sqrt(4000)

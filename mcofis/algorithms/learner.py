@@ -16,9 +16,11 @@ robot step and per batch of episodes:
                                                      # learner (PPO) or a search (ES) learns here
 
 ``distribution(k, obs)`` is member k's exploration policy as a ``torch.distributions.Distribution`` (what PPO's
-ratio, a score of the policy's own actions or DAgger's mixture read). A learner made for one run only wraps its
-lone algorithm in ``OneRun``. The registry ``mcofis.config.LEARNERS`` names each learner's config and factory
-(``make_learner(actors, search, config, runs, vectorised)``): a new learner is its module and its entry there.
+ratio, a score of the policy's own actions or DAgger's mixture read). A learner made for one run only wraps its lone
+algorithm in ``OneRun``. A learner may choose its runs' episodes with ``world_seeds(seed, episode, worlds)``
+(default ``odor_marl.seeds.training_seeds``): ES gives every perturbation the same ones. The registry
+``mcofis.config.LEARNERS`` names each learner's config and factory (``make_learner(actors, search, config, runs,
+vectorised)``): a new learner is its module and its entry there.
 """
 
 from __future__ import annotations
