@@ -51,6 +51,11 @@ STUDIES: dict[str, Study] = {
     "memory": Study("MCOTSK actors with memory trained by the framework on the benchmark's tasks: teacher, BC, "
                     "BC + DDPG, RL only, CEM (and MADDPG), 5 seeds", "experiments.studies.memory:run_study",
                     "results/memory", "MemoryConfig", "one task, two seeds at toy sizes (for CI)", units=True),
+    "learning": Study("the reinforced stage from a DAgger clone: BC, DAgger, DDPG (paper, task horizon), PPO, ES, "
+                      "PPO from scratch, CEM, with learning curves", "experiments.studies.learning:run_study",
+                      "results/learning", "LearningConfig (learning.*), DAggerConfig (dagger.*), PPOConfig (ppo.*), "
+                      "ESConfig (es.*), DDPGConfig (ddpg.*: the task-horizon arm)",
+                      "one task, two seeds at toy sizes (for CI)", units=True),
 }  # fmt: skip
 
 

@@ -26,12 +26,15 @@ SUPERVISED_RL = ("bc + ddpg", "bc + ddpg (warm-up)")
 TARGET = {"ceiling": 0.30, "odour": 0.30, "infotaxis": -0.05}
 
 
-def _benchmark(folder: str, name: str) -> dict | None:
+def benchmark_unit(folder: str, name: str) -> dict | None:
+    """Task ``name``'s unit of the ``odor-marl benchmark`` run in ``folder``, or None."""
     path = Path(folder) / "tasks" / name / "unit.json"
     return json.loads(path.read_text()) if path.exists() else None
 
 
-def summarise_task(units: list[dict], bench: dict | None) -> dict:
+def judge_arms(units: list[dict], bench: dict | None, clone: str = "bc") -> tuple[dict, float | None, dict]:
+    """Per arm of the units (one per seed): success, masked twin, odour share, margins over the teacher, the arm
+    ``clone``, the benchmark's blind ceiling and infotaxis; and that ceiling and infotaxis."""
     arms = [a for a in units[0]["success"] if not a.endswith("(odour masked)")]
     rate = {a: [u["success"][a] for u in units] for a in arms}
     rows = {}
@@ -48,10 +51,16 @@ def summarise_task(units: list[dict], bench: dict | None) -> dict:
             "success": over_seeds(rate[a]), "masked": over_seeds(blind), "odour_share": share,
             "odour_share_mcnemar": mcnemar(pooled, pooled_blind),
             "vs_teacher": paired_over_seeds(rate[a], rate["teacher"]),
-            "vs_clone": paired_over_seeds(rate[a], rate["bc"]),
+            "vs_clone": paired_over_seeds(rate[a], rate[clone]),
             "vs_ceiling": None if ceiling is None else over_seeds([r - ceiling for r in rate[a]]),
             "vs_infotaxis": None if infotaxis is None else over_seeds([r - infotaxis for r in rate[a]]),
         }  # fmt: skip
+    return rows, ceiling, {"policy": info_name, "success": infotaxis}
+
+
+def summarise_task(units: list[dict], bench: dict | None) -> dict:
+    rows, ceiling, info = judge_arms(units, bench)
+    infotaxis = info["success"]
     verdicts = {}
     for a in SUPERVISED_RL:
         r = rows[a]
@@ -66,24 +75,24 @@ def summarise_task(units: list[dict], bench: dict | None) -> dict:
             and r["vs_infotaxis"]["mean"] >= TARGET["infotaxis"],
         }  # fmt: skip
         verdicts[a] = {"checks": checks, "met": all(checks.values())}
-    return {"rows": rows, "blind_ceiling": ceiling, "infotaxis": {"policy": info_name, "success": infotaxis},
+    return {"rows": rows, "blind_ceiling": ceiling, "infotaxis": info,
             "teacher": units[0]["teacher"], "verdicts": verdicts, "seconds": [u["seconds"] for u in units],
             "pairs": [u["pairs"] for u in units], "cem_history": [u["cem_history"] for u in units]}  # fmt: skip
 
 
 def summarise_memory(per_task: dict[str, list[dict]], cfg) -> dict:
-    tasks = {name: summarise_task(units, _benchmark(cfg.benchmark, name)) for name, units in per_task.items()}
+    tasks = {name: summarise_task(units, benchmark_unit(cfg.benchmark, name)) for name, units in per_task.items()}
     met = [name for name, t in tasks.items() if any(v["met"] for v in t["verdicts"].values())]
     return json.loads(json.dumps({"tasks": tasks, "tasks_meeting_target": met}, default=float))
 
 
-def _pct(cell: dict | None) -> str:
+def pct(cell: dict | None) -> str:
     if cell is None:
         return "-"
     return f"{100 * cell['mean']:.1f}" + ("" if cell["ci_half"] is None else f" +- {100 * cell['ci_half']:.1f}")
 
 
-def _pts(cell: dict | None) -> str:
+def pts(cell: dict | None) -> str:
     if cell is None:
         return "-"
     text = f"{100 * cell['mean']:+.1f}" + ("" if cell["ci_half"] is None else f" +- {100 * cell['ci_half']:.1f}")
@@ -111,9 +120,9 @@ def markdown(summary: dict, cfg) -> str:
                   "| vs clone | vs infotaxis |", "|---|---|---|---|---|---|---|---|"]  # fmt: skip
         for arm, r in t["rows"].items():
             mc = r["odour_share_mcnemar"]["success_p_value"]
-            lines.append(f"| {arm} | {_pct(r['success'])} | {_pct(r['masked'])} | {_pts(r['odour_share'])}; {mc:.2g} | "
-                         f"{_pts(r['vs_ceiling'])} | {_pts(r['vs_teacher'])} | {_pts(r['vs_clone'])} | "
-                         f"{_pts(r['vs_infotaxis'])} |")  # fmt: skip
+            lines.append(f"| {arm} | {pct(r['success'])} | {pct(r['masked'])} | {pts(r['odour_share'])}; {mc:.2g} | "
+                         f"{pts(r['vs_ceiling'])} | {pts(r['vs_teacher'])} | {pts(r['vs_clone'])} | "
+                         f"{pts(r['vs_infotaxis'])} |")  # fmt: skip
         lines.append("")
         for arm, v in t["verdicts"].items():
             missed = [k for k, ok in v["checks"].items() if not ok]

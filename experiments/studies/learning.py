@@ -1,0 +1,257 @@
+"""``odor-marl study learning``: the reinforced stage from a DAgger clone, by DDPG, PPO and ES, at a fair budget.
+
+Per benchmark task and seed (a *unit*, cached in ``out/NAME/seed_S``), with the memory study's actor and teacher
+(``experiments.studies.memory``: memory features, the ``wind`` action model, a surge-and-cast teacher tuned on
+the benchmark's calibration trials):
+
+- teacher data (``teacher_trials`` episodes) -> behaviour cloning (``bc``, the paper's supervised stage) ->
+  DAgger from it (``dagger``; ``mcofis.dagger``), stopping within ``dagger.tolerance`` of the teacher on the
+  calibration trials;
+- from the DAgger clone: DDPG with the paper's settings and budget (``dagger + ddpg (paper)``: ``DDPGConfig()``,
+  gamma 0.9, for ``paper_budget`` = 30,000 robot-steps, the paper's 200 episodes of at most 150 steps), DDPG
+  with a horizon and budget that fit the task (``dagger + ddpg (horizon)``: the ``ddpg.*`` settings, gamma 0.99
+  and a buffer of 200,000 by default), PPO (``dagger + ppo``, ``ppo.*``) and ES (``dagger + es``, ``es.*``),
+  each ``budget`` robot-steps;
+- PPO from the authors' grid initialisation (``ppo only``), the same budget;
+- the cross-entropy search over every actor parameter from the DAgger clone (``cem``, the class's ceiling probe).
+
+Each learner's curve: calibration success of its actor (on the same calibration trials as the teacher's and
+DAgger's) and the mean training return, at ``curve_points`` points of its budget. The test: every arm on the
+task's test trials (the benchmark's) and again with its readings masked. ``learning_report`` judges it.
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+import time
+from argparse import Namespace
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+
+from experiments.cache import cached_unit
+from experiments.executor import BACKENDS, run_units
+from experiments.judging import with_masked_twins
+from experiments.studies.cem import Scorer
+from experiments.studies.learning_report import summarise_learning, write_learning_report
+from experiments.studies.memory import (
+    SUITE,
+    MemoryConfig,
+    actor_config,
+    cem,
+    grid_actor,
+    memory_envs,
+    teacher_of,
+    tune_teacher,  # fmt: skip
+)
+from experiments.study import study_tree
+from experiments.training import method_file
+from mcofis.config import DAggerConfig, DDPGConfig, ESConfig, PPOConfig, SupervisedConfig, TrainConfig
+from mcofis.controller import ActorController
+from mcofis.dagger import dagger
+from mcofis.model import MCOTSK
+from mcofis.supervised import train_supervised
+from mcofis.trainer import Trainer
+from odor_marl import numerics
+from odor_marl.checks import check_choice, check_int, coerce_numbers
+from odor_marl.config import SearchConfig
+from odor_marl.datasets import collect_pairs
+from odor_marl.evaluation import evaluate
+from odor_marl.io import write_json
+from odor_marl.seeds import BENCHMARK_FIRST, CALIBRATION_FIRST
+from odor_marl.tasks import task
+
+ARMS = ("bc", "dagger", "dagger + ddpg (paper)", "dagger + ddpg (horizon)", "dagger + ppo", "dagger + es",
+        "ppo only", "cem")  # fmt: skip
+#: DDPG with a horizon that fits a task of 80-150 steps (the ``ddpg.*`` section's defaults in this study).
+HORIZON_DDPG = DDPGConfig(gamma=0.99, buffer_size=200_000, batch_size=128)
+
+
+@dataclass(frozen=True)
+class LearningConfig:
+    """The tasks, ``seeds`` and ``arms``; each unit's sizes: teacher data, the actor's rules, every learner's
+    ``budget`` of robot-steps (the paper-settings DDPG arm ``paper_budget``; ``ppo_worlds``, ``es_worlds``,
+    ``ddpg_worlds`` episodes at once), the curve's points, the calibration trials (the teacher's tuning,
+    DAgger's stop and the curves), the CEM's (as the memory study's) and the test trials; ``benchmark``: the
+    ``odor-marl benchmark`` folder the report compares with."""
+
+    tasks: tuple[str, ...] = SUITE
+    seeds: int = 5
+    arms: tuple[str, ...] = ARMS
+    teacher_trials: int = 100
+    n_rules: int = 16
+    budget: int = 1_000_000
+    paper_budget: int = 30_000
+    ppo_worlds: int = 64
+    es_worlds: int = 64
+    ddpg_worlds: int = 16
+    curve_points: int = 10
+    calibration_trials: int = 200
+    cem_trials: int = 100
+    cem_iterations: int = 8
+    cem_population: int = 24
+    cem_elite: int = 6
+    test_trials: int = 500
+    benchmark: str = "results/benchmark"
+    backend: str = "sequential"
+    address: str | None = None
+
+    def __post_init__(self) -> None:
+        coerce_numbers(self)
+        object.__setattr__(self, "tasks", tuple(self.tasks))
+        object.__setattr__(self, "arms", tuple(self.arms))
+        for name in self.tasks:
+            if task(name).reference:
+                raise ValueError(f"tasks: {name!r} is the reference task; the study trains on {list(SUITE)}")
+        for arm in self.arms:
+            check_choice("arms", arm, ARMS)
+        check_int("seeds", self.seeds, 1, 100)
+        for name in ("teacher_trials", "n_rules", "ppo_worlds", "es_worlds", "ddpg_worlds", "curve_points",
+                     "calibration_trials", "cem_trials", "cem_population", "cem_elite"):  # fmt: skip
+            check_int(name, getattr(self, name), 1, 10**6)
+        check_int("budget", self.budget, 1, 10**9)
+        check_int("paper_budget", self.paper_budget, 1, 10**9)
+        check_int("cem_iterations", self.cem_iterations, 0, 10**4)
+        check_int("test_trials", self.test_trials, 1, CALIBRATION_FIRST)
+        if self.cem_elite > self.cem_population:
+            raise ValueError(f"cem_elite = {self.cem_elite} must be at most cem_population = {self.cem_population}")
+        check_choice("backend", self.backend, BACKENDS)
+
+    def memory(self) -> MemoryConfig:
+        """The memory study's settings this study shares (teacher tuning, the CEM, the paper-budget DDPG arm)."""
+        return MemoryConfig(tasks=self.tasks, seeds=self.seeds, teacher_trials=self.teacher_trials,
+                            n_rules=self.n_rules, calibration_trials=self.calibration_trials,
+                            cem_trials=self.cem_trials, cem_iterations=self.cem_iterations,
+                            cem_population=self.cem_population, cem_elite=self.cem_elite,
+                            test_trials=self.test_trials)  # fmt: skip
+
+
+def train_curve(actor: MCOTSK, env: SearchConfig, learner, algorithm: str, worlds: int, budget: int, seed: int,
+                score: Scorer, points: int) -> tuple[MCOTSK, list[dict]]:  # fmt: skip
+    """``budget`` robot-steps (rounded up to whole batches of ``worlds`` episodes) of ``algorithm`` from ``actor``
+    on fresh plumes; the curve: at the start and after each of ``points`` equal parts of the budget, the robot-
+    steps and episodes so far, the actor's calibration success and the mean training return since the last
+    point."""
+    episodes = worlds * (10**7 // worlds)  # the loop stops on the budget, not on an episode count
+    run = TrainConfig(episodes=episodes, snapshot_every=episodes, worlds=worlds, reuse_plume=False, seed=seed,
+                      algorithm=algorithm)  # fmt: skip
+    trainer = Trainer(copy.deepcopy(actor), env, learner, run)
+    curve = [{"robot_steps": 0, "episodes": 0, "success": score(ActorController(copy.deepcopy(actor))),
+              "return": None}]  # fmt: skip
+    returns: list[float] = []
+    while trainer.robot_steps[0] < budget:
+        returns += trainer.run_episodes()[0].tolist()
+        if trainer.robot_steps[0] >= budget * len(curve) / points or trainer.robot_steps[0] >= budget:
+            final = copy.deepcopy(trainer.actors()[0]).eval()
+            curve.append({"robot_steps": int(trainer.robot_steps[0]), "episodes": trainer.episode,
+                          "success": score(ActorController(final)), "return": float(np.mean(returns))})  # fmt: skip
+            returns = []
+    return copy.deepcopy(trainer.actors()[0]).eval(), curve
+
+
+def learners(cfg: LearningConfig, tree: dict) -> dict[str, tuple]:
+    """Each budgeted arm: (start, learner config, algorithm, worlds)."""
+    return {"dagger + ddpg (horizon)": ("dagger", tree["ddpg"], "ddpg", cfg.ddpg_worlds),
+            "dagger + ppo": ("dagger", tree["ppo"], "ppo", cfg.ppo_worlds),
+            "dagger + es": ("dagger", tree["es"], "es", cfg.es_worlds),
+            "ppo only": ("grid", tree["ppo"], "ppo", cfg.ppo_worlds)}  # fmt: skip
+
+
+def run_unit(out: str, sections: tuple[tuple[str, object], ...], name: str, seed: int) -> dict:
+    """One task and seed: teacher data, BC, DAgger, every arm with its curve, the test; cached in
+    ``out/NAME/seed_S``. ``sections``: the settings tree's items (hashable, as a unit's arguments must be)."""
+    tree = dict(sections)
+    cfg: LearningConfig = tree["learning"]
+    folder = Path(out) / name / f"seed_{seed}"
+    tuned = tune_teacher(Path(out), name, cfg.memory())
+    train_env, test = memory_envs(name, tuned["threshold"], tuned["cast_angle"])
+    others = {k: asdict(v) for k, v in tree.items() if k != "learning"}
+    settings = json.loads(json.dumps({"learning": {**asdict(cfg), "tasks": None, "seeds": None, "backend": None,
+                                                   "address": None, "benchmark": None}, **others, "task": name,
+                                      "seed": seed, "teacher": tuned, "train_env": train_env.to_dict(),
+                                      "test_env": test.to_dict()}))  # fmt: skip
+
+    def compute() -> dict:
+        began = time.perf_counter()
+        teacher = teacher_of(train_env, tuned)
+        score = Scorer(test, cfg.calibration_trials, BENCHMARK_FIRST)  # the trials the teacher was tuned on
+        teacher_score = score(teacher_of(test, tuned))
+        pairs = collect_pairs(teacher, train_env, cfg.teacher_trials, seed * cfg.teacher_trials)
+        supervised = SupervisedConfig(seed=seed)
+        clone, history = train_supervised(pairs["state"], pairs["action"], actor_config(train_env, cfg.n_rules),
+                                          supervised)  # fmt: skip
+        student, rounds = dagger(clone, pairs, teacher, train_env, score, teacher_score, tree["dagger"], supervised,
+                                 first_seed=10**6 + seed * 10**4)  # fmt: skip
+        actors, curves = {"bc": clone, "dagger": student}, {}
+        timing = {}
+        if "dagger + ddpg (paper)" in cfg.arms:  # the paper's DDPG at the paper's budget, 4 worlds at once
+            t = time.perf_counter()
+            actors["dagger + ddpg (paper)"], curves["dagger + ddpg (paper)"] = train_curve(
+                student, train_env, DDPGConfig(), "ddpg", 4, cfg.paper_budget, seed, score, cfg.curve_points)
+            timing["dagger + ddpg (paper)"] = time.perf_counter() - t
+        for arm, (start, learner, algorithm, worlds) in learners(cfg, tree).items():
+            if arm in cfg.arms:
+                t = time.perf_counter()
+                initial = student if start == "dagger" else grid_actor(train_env, cfg.n_rules, seed)
+                actors[arm], curves[arm] = train_curve(initial, train_env, learner, algorithm, worlds, cfg.budget,
+                                                       seed, score, cfg.curve_points)  # fmt: skip
+                timing[arm] = time.perf_counter() - t
+        cem_history = []
+        if "cem" in cfg.arms:
+            t = time.perf_counter()
+            actors["cem"], cem_history = cem(student, test, cfg.memory(), seed)
+            timing["cem"] = time.perf_counter() - t
+        actors = {a: actors[a] for a in ("bc", "dagger", *cfg.arms) if a in actors}
+        for arm, actor in actors.items():
+            actor.save(folder / "actors" / f"{method_file(arm)}.pt")
+        policies = {"teacher": teacher_of(test, tuned), **{arm: ActorController(a) for arm, a in actors.items()}}
+        everything = with_masked_twins(policies, test)
+        results, raw = evaluate(everything, test, cfg.test_trials, 0, progress=False)
+        return {"task": name, "seed": seed, "teacher": {**tuned, "calibration_success": teacher_score},
+                "pairs": int(len(pairs["state"])), "bc_epochs": len(history["train"]), "dagger": rounds,
+                "curves": curves, "cem_history": cem_history, "seconds_per_arm": timing,
+                "success": {p: results[p]["success_rate"] for p in everything},
+                "outcomes": {p: t.success.astype(int).tolist() for p, t in raw.items()},
+                "seconds": time.perf_counter() - began}  # fmt: skip
+
+    return cached_unit(folder, settings, compute)
+
+
+def learning_study(out: str | Path, tree: dict, log=print) -> dict:
+    """Run (or resume) every task and seed into ``out``; writes ``summary.json``, ``report.md`` and the curves."""
+    out, cfg = Path(out), tree["learning"]
+    write_json(out / "config.json", {**{k: asdict(v) for k, v in tree.items()}, "numerics": numerics.record()})
+    for name in cfg.tasks:  # the teachers first, once per task (every unit of the task reads them)
+        tune_teacher(out, name, cfg.memory())
+    sections = tuple(tree.items())
+    units = [(str(out), sections, name, s) for name in cfg.tasks for s in range(cfg.seeds)]
+    done = run_units(run_unit, units, cfg.backend, cfg.address, label=lambda a: f"{a[2]}, seed {a[3]}", log=log)
+    per_task = {name: [done[(str(out), sections, name, s)] for s in range(cfg.seeds)] for name in cfg.tasks}
+    summary = summarise_learning(per_task, cfg)
+    write_learning_report(out, summary, per_task, cfg)
+    return summary
+
+
+def default_tree() -> dict:
+    return {"learning": LearningConfig(), "dagger": DAggerConfig(), "ppo": PPOConfig(), "es": ESConfig(),
+            "ddpg": HORIZON_DDPG}  # fmt: skip
+
+
+#: ``odor-marl study learning --quick``: one task, two seeds at toy sizes.
+QUICK = {"tasks": ["search_lateral_v0"], "seeds": 2, "teacher_trials": 6, "n_rules": 4, "budget": 600,
+         "paper_budget": 300, "ppo_worlds": 8, "es_worlds": 8, "ddpg_worlds": 4, "curve_points": 2,
+         "calibration_trials": 8, "cem_trials": 8, "cem_iterations": 1, "cem_population": 4, "cem_elite": 2,
+         "test_trials": 10, "dagger.iterations": 1, "dagger.trials": 4, "es.pairs": 2}  # fmt: skip
+
+
+def run_study(args: Namespace) -> str:
+    """``odor-marl study learning``: every task and seed into its folder; its report."""
+    tree, out = study_tree(args, default_tree(), QUICK)
+    t0 = time.perf_counter()
+    learning_study(out, tree)
+    return (Path(out) / "report.md").read_text() + f"\ndone in {time.perf_counter() - t0:.0f} s -> {out}/report.md"
+
+
+__all__ = ["ARMS", "LearningConfig", "learning_study", "run_unit", "train_curve"]
