@@ -1,6 +1,6 @@
 """Classic odour-search controllers, the Fuzzy Levy Taxis teacher among them.
 
-Every controller follows ``odor_marl.controllers.Controller``: what the robots sense in, actions out,
+Every controller follows ``odor_marl.evaluation.controller.Controller``: what the robots sense in, actions out,
 for B worlds x N robots at once.
 """
 

@@ -4,14 +4,14 @@ A ``ConstantAction`` sends the same action every step, whatever the robot senses
 fixed (mu, alpha, beta), i.e. a Levy walk with a fixed upwind bias; in the direct model a fixed turn and
 step, i.e. a straight line (turn 0) or a circle. ``Straight`` and ``Upwind`` are two such Levy actions.
 Each world may have its own action (``actions`` of shape (B, A)), so a search scores all its candidates
-in one batch (``odor_marl.evaluation.run_trials(..., copies=C)``).
+in one batch (``odor_marl.evaluation.monte_carlo.run_trials(..., copies=C)``).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from odor_marl.controllers import Sensed
+from odor_marl.evaluation.controller import Sensed
 
 
 class ConstantAction:

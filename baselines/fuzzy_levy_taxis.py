@@ -22,8 +22,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from odor_marl.actions import levy_action
-from odor_marl.controllers import Sensed
+from odor_marl.evaluation.controller import Sensed
+from odor_marl.world.actions import levy_action
 
 #: Fuzzy partitions of the reading C_t and its change dC_t (reading units): ``(threshold, width)`` of
 #: the logistic shoulder between neighbouring sets, in order. A set's membership is

@@ -34,10 +34,10 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from odor_marl.actions import direct_action, wrap_angle
-from odor_marl.controllers import Sensed
-from odor_marl.likelihood import DetectionMap
+from odor_marl.evaluation.controller import Sensed
 from odor_marl.plume import compiled
+from odor_marl.world.actions import direct_action, wrap_angle
+from odor_marl.world.detection import DetectionMap
 
 
 def binary_entropy(w: np.ndarray) -> np.ndarray:

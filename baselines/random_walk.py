@@ -7,8 +7,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from odor_marl.actions import levy_action
-from odor_marl.controllers import Sensed
+from odor_marl.evaluation.controller import Sensed
+from odor_marl.world.actions import levy_action
 
 
 class RandomWalk:

@@ -18,8 +18,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from odor_marl.actions import direct_action, wrap_angle
-from odor_marl.controllers import Sensed
+from odor_marl.evaluation.controller import Sensed
+from odor_marl.world.actions import direct_action, wrap_angle
 
 #: The "never detected" clock of a robot that starts lost.
 LOST = 10**6
@@ -71,7 +71,7 @@ class SurgeCast:
 
 
 class MemorySurgeCast:
-    """Surge and cast whose memory is the env's memory features (``odor_marl.observations``): the time since
+    """Surge and cast whose memory is the env's memory features (``odor_marl.world.observations``): the time since
     the last detection (or the start) tau, the crosswind travel since then d and the heading relative to
     the wind; ``wind`` action model (heading as an offset from upwind).
 
@@ -88,7 +88,7 @@ class MemorySurgeCast:
 
     def __init__(self, config, surge_time=2.0, amplitude=2.0, growth=0.25, cast_angle=np.pi / 2,
                  step=1.0) -> None:  # fmt: skip
-        from odor_marl.observations import feature_names
+        from odor_marl.world.observations import feature_names
 
         names = feature_names(config)
         for need in ("t_since", "travel_cross", "sin_rel"):

@@ -9,8 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from odor_marl.actions import LEVY_BOUNDS, levy_action
-from odor_marl.controllers import Sensed
+from odor_marl.evaluation.controller import Sensed
+from odor_marl.world.actions import LEVY_BOUNDS, levy_action
 
 
 class Upwind:

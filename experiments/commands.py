@@ -21,8 +21,8 @@ from mcofis.rules import format_rules, loss_response
 from mcofis.supervised import train_supervised
 from odor_marl import numerics
 from odor_marl.checks import did_you_mean
-from odor_marl.datasets import collect_pairs, save_pairs
-from odor_marl.evaluation import evaluate, median_success_trial, paired_test, record_plume, save_results
+from odor_marl.evaluation.datasets import collect_pairs, save_pairs
+from odor_marl.evaluation.monte_carlo import evaluate, median_success_trial, paired_test, record_plume, save_results
 from odor_marl.io import write_json
 from odor_marl.seeds import BENCHMARK_FIRST
 
@@ -67,9 +67,9 @@ def plume_bank(args: argparse.Namespace) -> int:
 
 
 def episode(args: argparse.Namespace) -> int:
-    from odor_marl.core import SearchCore
-    from odor_marl.rendering import render_frame, save_video
-    from odor_marl.rollout import rollout
+    from odor_marl.envs.rendering import render_frame, save_video
+    from odor_marl.evaluation.rollout import rollout
+    from odor_marl.world.core import SearchCore
 
     config = _search(args)
     core = SearchCore(config)

@@ -11,13 +11,13 @@ from tqdm.auto import tqdm
 
 from mcofis.model import MCOTSK
 from mcofis.rules import rule_table
-from odor_marl.actions import LEVY_BOUNDS, LEVY_NAMES
-from odor_marl.config import SearchConfig
-from odor_marl.evaluation import Trials
+from odor_marl.envs.rendering import draw_robots, save_video
+from odor_marl.evaluation.monte_carlo import Trials
 from odor_marl.plotting import MODEL_COLOURS, new_figure, save_figure, to_image
 from odor_marl.plume.protocol import PlumeModel
 from odor_marl.plume.render import draw_plume
-from odor_marl.rendering import draw_robots, save_video
+from odor_marl.world.actions import LEVY_BOUNDS, LEVY_NAMES
+from odor_marl.world.config import SearchConfig
 
 
 def plot_losses(history: dict[str, list[float]], path: str | Path) -> Path:

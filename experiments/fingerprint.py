@@ -39,8 +39,8 @@ def fingerprint() -> dict[str, str]:
     from mcofis import DDPG, ActorController, DDPGConfig, SupervisedConfig, TrainConfig, Trainer, train_supervised
     from mcofis.algorithms import StackedDDPG
     from odor_marl import make_config
-    from odor_marl.datasets import collect_pairs
-    from odor_marl.evaluation import run_trials
+    from odor_marl.evaluation.datasets import collect_pairs
+    from odor_marl.evaluation.monte_carlo import run_trials
 
     def weights(model) -> list[np.ndarray]:
         return [v.detach().numpy() for v in model.state_dict().values()]

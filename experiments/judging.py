@@ -21,11 +21,11 @@ import numpy as np
 from baselines import Straight, Upwind
 from experiments import tuning
 from experiments.cache import cached_json
-from odor_marl.config import SearchConfig
-from odor_marl.controllers import Controller, OdourBlind
-from odor_marl.evaluation import mcnemar, record_batches
-from odor_marl.observations import odour_columns
+from odor_marl.evaluation.controller import Controller, OdourBlind
+from odor_marl.evaluation.monte_carlo import mcnemar, record_batches
 from odor_marl.seeds import BENCHMARK_FIRST
+from odor_marl.world.config import SearchConfig
+from odor_marl.world.observations import odour_columns
 
 #: The blind policies' names, in report order.
 BLIND = ("straight", "upwind", "blind levy", "blind direct")

@@ -15,8 +15,8 @@ from experiments.paper.variants import VARIANTS
 from experiments.settings import Tree, apply, field_names, parse_set
 from mcofis.config import LEARNERS, DDPGConfig, MCOTSKConfig, SupervisedConfig, TrainConfig, learner_section
 from odor_marl.checks import check_choice, check_int, coerce_numbers
-from odor_marl.config import make_config
 from odor_marl.seeds import BENCHMARK_FIRST, CALIBRATION_FIRST, VALIDATION_FIRST, check_test_trials
+from odor_marl.world.config import make_config
 
 WORLDS = ("paper", "paper_calibrated")
 

@@ -13,8 +13,8 @@ import dataclasses
 from typing import Any
 
 from odor_marl.checks import did_you_mean, load_yaml
-from odor_marl.config import SearchConfig, make_config
 from odor_marl.plume.config import PlumeConfig
+from odor_marl.world.config import SearchConfig, make_config
 
 Tree = dict[str, Any]
 

@@ -24,8 +24,8 @@ from mcofis.config import DDPGConfig, MCOTSKConfig, TrainConfig
 from mcofis.model import MCOTSK, save_actor
 from mcofis.trainer import Trainer
 from odor_marl import numerics
-from odor_marl.config import SearchConfig
 from odor_marl.io import atomic_path, load_tensors, save_tensors, write_json
+from odor_marl.world.config import SearchConfig
 
 
 def save_supervised_run(folder: str | Path, actor: MCOTSK, history: dict, resolved: dict | None = None) -> Path:

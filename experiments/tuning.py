@@ -16,10 +16,10 @@ import numpy as np
 
 from baselines.constant import ConstantAction
 from baselines.surge_cast import SurgeCast
-from odor_marl.actions import LEVY_BOUNDS, direct_action, levy_action
-from odor_marl.config import SearchConfig
-from odor_marl.controllers import Controller
-from odor_marl.evaluation import RECORD_BATCH, record_batches, run_trials
+from odor_marl.evaluation.controller import Controller
+from odor_marl.evaluation.monte_carlo import RECORD_BATCH, record_batches, run_trials
+from odor_marl.world.actions import LEVY_BOUNDS, direct_action, levy_action
+from odor_marl.world.config import SearchConfig
 
 #: Most worlds x robots one batched run of a grid holds (memory and cache size).
 MAX_ROBOTS = 60_000

@@ -6,8 +6,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from odor_marl.actions import ACTION_MODELS, LEVY_BOUNDS, LEVY_NAMES
 from odor_marl.checks import check_bool, check_choice, check_int, check_number, coerce_numbers
+from odor_marl.world.actions import ACTION_MODELS, LEVY_BOUNDS, LEVY_NAMES
 
 
 @dataclass(frozen=True)

@@ -1,4 +1,4 @@
-"""MCOTSK actors as a controller (``odor_marl.controllers.Controller``) for the evaluator and the env."""
+"""MCOTSK actors as a controller (``odor_marl.evaluation.controller.Controller``) for the evaluator and the env."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ import numpy as np
 import torch
 
 from mcofis.model import MCOTSK
-from odor_marl.controllers import Sensed
+from odor_marl.evaluation.controller import Sensed
 
 
 class ActorController:

@@ -29,9 +29,9 @@ import numpy as np
 import torch
 
 from mcofis.model import MCOTSK, MCOTSKConfig
-from odor_marl.actions import ACTION_MODELS
-from odor_marl.config import SearchConfig
-from odor_marl.observations import feature_names
+from odor_marl.world.actions import ACTION_MODELS
+from odor_marl.world.config import SearchConfig
+from odor_marl.world.observations import feature_names
 
 WIND = ACTION_MODELS["wind"]
 

@@ -24,11 +24,11 @@ from mcofis.algorithms.learner import Learner
 from mcofis.algorithms.stacking import own_tensors as _own
 from mcofis.config import LEARNERS, SHARING, TrainConfig
 from mcofis.model import MCOTSK
-from odor_marl.config import SearchConfig
-from odor_marl.core import SearchCore
+from odor_marl.evaluation.rollout import Step, rollout
 from odor_marl.plume import RecordedPlume
-from odor_marl.rollout import Step, rollout
 from odor_marl.seeds import training_seeds
+from odor_marl.world.config import SearchConfig
+from odor_marl.world.core import SearchCore
 
 
 def _check_actor(actor: MCOTSK, search: SearchConfig) -> None:

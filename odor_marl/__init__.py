@@ -14,10 +14,11 @@ from odor_marl.lazy import lazy_names
 
 #: Each public name and the module that holds it. PettingZoo's convention: ``env()`` is the AEC env,
 #: ``parallel_env()`` the parallel one.
-_HOMES = {"PRESETS": "config", "SearchConfig": "config", "make_config": "config", "SearchCore": "core",
+_HOMES = {"PRESETS": "world.config", "SearchConfig": "world.config", "make_config": "world.config",
+          "SearchCore": "world.core",
           "FilamentPlume": "plume", "GaussianPlume": "plume", "PlumeConfig": "plume", "PlumeModel": "plume",
-          "OdorSearchEnv": "search_env", "aec_env": "search_env", "env": "search_env:aec_env",
-          "parallel_env": "search_env"}  # fmt: skip
+          "OdorSearchEnv": "envs.search_env", "aec_env": "envs.search_env", "env": "envs.search_env:aec_env",
+          "parallel_env": "envs.search_env"}  # fmt: skip
 __all__ = sorted(_HOMES)
 __version__ = "0.1.0"
 
@@ -26,4 +27,4 @@ __getattr__, __dir__ = lazy_names(__name__, _HOMES, globals())
 numerics.warn_if_unpinned()
 
 if "odor_marl/PlumeSearch-v0" not in gymnasium.registry:
-    gymnasium.register(id="odor_marl/PlumeSearch-v0", entry_point="odor_marl.gym_env:PlumeSearchEnv")
+    gymnasium.register(id="odor_marl/PlumeSearch-v0", entry_point="odor_marl.envs.gym_env:PlumeSearchEnv")

@@ -13,7 +13,7 @@ test trials                    ``TEST_OFFSET`` + s * trials + i, below ``CALIBRA
 calibration trials             ``TEST_OFFSET`` + ``CALIBRATION_FIRST`` + j                      calibrations
 validation trials, seed s      ``TEST_OFFSET`` + ``VALIDATION_FIRST`` + s * trials + i         ablation studies
 benchmark calibration         ``TEST_OFFSET`` + ``BENCHMARK_FIRST`` + j                        ``benchmark``
-plume-model estimates         ``MODEL_OFFSET`` + j (the infotaxis likelihood)                  ``likelihood``
+plume-model estimates         ``MODEL_OFFSET`` + j (the infotaxis likelihood)                  ``world.detection``
 ============================  ==============================================================  ===================
 
 Validation trials let a study choose among variants without touching the test trials that the chosen

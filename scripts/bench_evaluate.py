@@ -22,7 +22,7 @@ from baselines import FuzzyLevyTaxis
 from mcofis.controller import ActorController
 from mcofis.model import MCOTSK
 from odor_marl import make_config
-from odor_marl.evaluation import evaluate, record_plume
+from odor_marl.evaluation.monte_carlo import evaluate, record_plume
 from odor_marl.io import write_json
 
 

@@ -18,10 +18,10 @@ import time
 
 from experiments.studies.benchmark import infotaxis_for
 from odor_marl import make_config
-from odor_marl.evaluation import record_plume, run_trials
+from odor_marl.evaluation.monte_carlo import record_plume, run_trials
 from odor_marl.io import write_json
-from odor_marl.likelihood import stored_detection_map
 from odor_marl.plume import compiled
+from odor_marl.world.detection import stored_detection_map
 
 
 class Timed:

@@ -2,11 +2,11 @@
 
     python scripts/detection_maps.py [--tasks NAME ...] [--realisations 200]
 
-For each task (``odor_marl.tasks.TASKS``): P(reading > threshold | offset from the source) for each of
+For each task (``odor_marl.world.tasks.TASKS``): P(reading > threshold | offset from the source) for each of
 ``THRESHOLDS`` on a 1 m grid, from ``--realisations`` plume worlds of the task's training preset (seeds
 ``odor_marl.seeds.MODEL_OFFSET`` onwards, which no trial uses) read at every robot step of an episode;
 written to ``odor_marl/data/detection/`` under a hash of what the map depends on
-(``odor_marl.likelihood.stored_path``; tasks in one world share a file). ~20 s per world on this
+(``odor_marl.world.detection.stored_path``; tasks in one world share a file). ~20 s per world on this
 2-core machine.
 """
 
@@ -15,9 +15,9 @@ from __future__ import annotations
 import argparse
 import time
 
-from odor_marl.config import make_config
-from odor_marl.likelihood import DATA, estimate_detection_map, stored_path
-from odor_marl.tasks import TASKS
+from odor_marl.world.config import make_config
+from odor_marl.world.detection import DATA, estimate_detection_map, stored_path
+from odor_marl.world.tasks import TASKS
 
 #: Detection thresholds (reading units) the benchmark's infotaxis chooses among on calibration trials.
 THRESHOLDS = (0.03, 0.1, 0.3, 1.0)

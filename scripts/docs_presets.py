@@ -5,7 +5,7 @@ multi-robot presets, infotaxis on the benchmark's tasks).
     python scripts/docs_presets.py            # the pages and the GIFs (~2 minutes)
     python scripts/docs_presets.py --check    # exit 1 if a page differs from what the presets say now (no GIFs)
 
-The pages are generated from ``odor_marl.config.PRESETS`` and ``odor_marl.tasks.TASKS``, so a changed preset
+The pages are generated from ``odor_marl.world.config.PRESETS`` and ``odor_marl.world.tasks.TASKS``, so a changed preset
 shows up as a stale page (``tests/test_docs.py`` runs ``--check``).
 """
 
@@ -16,8 +16,8 @@ import sys
 from pathlib import Path
 
 import odor_marl  # isort: skip  (first: it pins the numeric code paths)
-from odor_marl.config import make_config
-from odor_marl.tasks import TASKS
+from odor_marl.world.config import make_config
+from odor_marl.world.tasks import TASKS
 
 ROOT = Path(__file__).resolve().parents[1]
 OUT = ROOT / "docs" / "env" / "presets"
@@ -116,7 +116,7 @@ def controller(name: str):
     config = make_config(name)
     if name not in WHAT:
         from experiments.studies.benchmark import infotaxis_for
-        from odor_marl.likelihood import stored_detection_map
+        from odor_marl.world.detection import stored_detection_map
 
         return infotaxis_for(config, stored_detection_map(config), 0.1, space_aware=False)
     from baselines import CONTROLLERS
@@ -128,8 +128,8 @@ def gif(name: str, path: Path) -> Path:
     """Episode seed 0 of ``name`` with its controller: at most 60 frames (every k-th step), small, for the site."""
     import numpy as np
 
-    from odor_marl.controllers import env_actions
-    from odor_marl.rendering import render_frame, save_video
+    from odor_marl.envs.rendering import render_frame, save_video
+    from odor_marl.evaluation.controller import env_actions
 
     policy = controller(name)
     env = odor_marl.parallel_env(name, action_model=policy.action_model)

@@ -2,13 +2,13 @@
 
     bash scripts/test.sh                      # once: makes .venv (the project and its dev tools)
     .venv/bin/pip install mutmut              # once: mutmut 3 (tested with 3.10)
-    OMP_NUM_THREADS=1 .venv/bin/python scripts/mutation.py odor_marl/actions.py    # one module
-    OMP_NUM_THREADS=1 .venv/bin/python scripts/mutation.py --all                   # every module in turn
-    .venv/bin/python scripts/mutation.py --list                                    # the modules and their tests
+    OMP_NUM_THREADS=1 .venv/bin/python scripts/mutation.py odor_marl/world/actions.py  # one module
+    OMP_NUM_THREADS=1 .venv/bin/python scripts/mutation.py --all                       # every module in turn
+    .venv/bin/python scripts/mutation.py --list                                        # the modules and their tests
 
 The working tree is left alone: the files git knows about (tracked, plus untracked ones that are not
 ignored) are copied to a temporary folder, a ``[tool.mutmut]`` section is appended to the copy's
-pyproject.toml, and mutmut runs there. Per module it mutates that one file (for ``odor_marl/core.py`` only
+pyproject.toml, and mutmut runs there. Per module it mutates that one file (for ``odor_marl/world/core.py`` only
 the reward code, ``SearchCore._step_numpy`` and ``SearchCore._outcomes``), runs the test files listed in
 ``TARGETS`` once to learn which tests call which function (mutmut's stats phase), and then tests each
 mutant against the tests that call the mutated function only. It prints the counts, the score
@@ -82,7 +82,7 @@ TARGETS: dict[str, Target] = {
     t.path: t
     for t in (
         Target(
-            "odor_marl/actions.py",
+            "odor_marl/world/actions.py",
             (
                 "tests/test_known_world.py",
                 "tests/test_properties.py",
@@ -91,7 +91,7 @@ TARGETS: dict[str, Target] = {
             ),
         ),  # fmt: skip
         Target(
-            "odor_marl/core.py",
+            "odor_marl/world/core.py",
             (
                 "tests/test_known_world.py",
                 "tests/test_env_rules.py",
@@ -110,7 +110,7 @@ TARGETS: dict[str, Target] = {
             deselect=("tests/test_mcotsk.py::test_behaviour_cloning_the_real_teacher",),
         ),
         Target(
-            "odor_marl/evaluation.py",
+            "odor_marl/evaluation/monte_carlo.py",
             ("tests/test_evaluation.py", "tests/test_known_statistics.py", "tests/test_studies.py"),
             deselect=(
                 "tests/test_studies.py::test_ablations_small",
@@ -429,7 +429,7 @@ EQUIVALENT: dict[str, list[Equivalent]] = {
         ),
         Equivalent('WindField.velocity_at', 'x, y = np.asarray(x, dtype=float), np.asarray(y, )', _WIND['float']),
     ],
-    "odor_marl/actions.py": [
+    "odor_marl/world/actions.py": [
         Equivalent(
             "wrap_angle",
             "return (np.asarray(a) - np.pi) % (2 * np.pi) - np.pi",
@@ -512,7 +512,7 @@ EQUIVALENT: dict[str, list[Equivalent]] = {
             "[0] takes the first critic's estimate either way; the second is computed and discarded",
         ),
     ],
-    "odor_marl/evaluation.py": [
+    "odor_marl/evaluation/monte_carlo.py": [
         *(
             Equivalent("describe", line, "integer values give the same float64 percentiles, mean and std")
             for line in ("v = np.asarray(values, dtype=None)", "v = np.asarray(values, )")
@@ -557,7 +557,7 @@ EQUIVALENT: dict[str, list[Equivalent]] = {
             for arg in ("newline=None", "")
         ),  # fmt: skip
     ],
-    "odor_marl/core.py": [
+    "odor_marl/world/core.py": [
         *(
             Equivalent(
                 "SearchCore._outcomes",
@@ -828,7 +828,7 @@ def table(outcomes: list[Outcome]) -> None:
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
                                      formatter_class=argparse.RawDescriptionHelpFormatter)  # fmt: skip
-    parser.add_argument("modules", nargs="*", help="module files, e.g. odor_marl/actions.py (see --list)")
+    parser.add_argument("modules", nargs="*", help="module files, e.g. odor_marl/world/actions.py (see --list)")
     parser.add_argument("--all", action="store_true", help="every module in TARGETS, one after the other")
     parser.add_argument("--list", action="store_true", help="print the modules and their test files")
     parser.add_argument("--tests", nargs="+", help="test files (or node ids) to use instead of the module's own")

@@ -18,7 +18,7 @@ import odor_marl  # isort: skip  (first: it pins the numeric code paths)
 import numpy as np
 from ray.rllib.env.wrappers.pettingzoo_env import ParallelPettingZooEnv
 
-from odor_marl.core import FOUND
+from odor_marl.world.core import FOUND
 
 
 def run_episode(wrapped: ParallelPettingZooEnv, seed: int, rng: np.random.Generator) -> int:

@@ -20,9 +20,9 @@ from tqdm.auto import tqdm
 
 from experiments.studies.cem import Scorer, generation
 from odor_marl import make_config
-from odor_marl.actions import levy_action
-from odor_marl.controllers import Sensed
+from odor_marl.evaluation.controller import Sensed
 from odor_marl.io import write_json
+from odor_marl.world.actions import levy_action
 
 
 class CrispTable:

@@ -27,7 +27,7 @@ quiet "$work/venv/bin/python" -m pip install --quiet "$wheel"
 cd "$work"  # away from the source tree: only the installed wheel can be imported
 "$work/venv/bin/python" - <<'PY'
 import odor_marl
-from odor_marl.likelihood import stored_detection_map
+from odor_marl.world.detection import stored_detection_map
 
 assert "site-packages" in odor_marl.__file__, odor_marl.__file__
 env = odor_marl.parallel_env("search_lateral_v0")

@@ -20,11 +20,11 @@ import torch
 from mcofis.algorithms.ddpg import DDPG, soft_update, td_target
 from mcofis.config import DDPGConfig, TrainConfig
 from mcofis.model import MCOTSK
-from odor_marl.config import SearchConfig
-from odor_marl.core import SearchCore
+from odor_marl.evaluation.rollout import rollout
 from odor_marl.plume import RecordedPlume
-from odor_marl.rollout import rollout
 from odor_marl.seeds import training_seeds
+from odor_marl.world.config import SearchConfig
+from odor_marl.world.core import SearchCore
 
 
 def reference_ddpg_update(agent: DDPG) -> dict[str, float]:

@@ -15,13 +15,13 @@ from experiments import tuning
 from experiments.cli import main
 from experiments.judging import BLIND, masked
 from experiments.studies.benchmark import ODOUR, POLICIES, QUICK, BenchmarkConfig, benchmark, judge
-from odor_marl.actions import levy_action
-from odor_marl.config import make_config
-from odor_marl.controllers import OdourBlind
-from odor_marl.core import SearchCore
-from odor_marl.evaluation import Trials, record_plume, run_trials
-from odor_marl.observations import odour_columns
-from odor_marl.tasks import TASKS
+from odor_marl.evaluation.controller import OdourBlind
+from odor_marl.evaluation.monte_carlo import Trials, record_plume, run_trials
+from odor_marl.world.actions import levy_action
+from odor_marl.world.config import make_config
+from odor_marl.world.core import SearchCore
+from odor_marl.world.observations import odour_columns
+from odor_marl.world.tasks import TASKS
 
 
 @pytest.mark.slow
@@ -69,7 +69,7 @@ def test_surge_cast_defaults_are_the_fixed_controller_and_per_world_parameters_e
 
 
 def test_surge_cast_surges_for_its_surge_steps_then_casts_to_alternate_sides():
-    from odor_marl.controllers import Sensed
+    from odor_marl.evaluation.controller import Sensed
 
     sc = SurgeCast(threshold=0.5, surge_steps=2, cast_steps=2, cast_angle=np.pi / 2, cast_at_start=True)
     sc.reset(1, 1)

@@ -1,4 +1,4 @@
-"""The compiled ``SearchCore.step`` (``odor_marl.core_kernel``) is bit-identical to its numpy statement: every
+"""The compiled ``SearchCore.step`` (``odor_marl.world.core_kernel``) is bit-identical to its numpy statement: every
 output and every piece of state after every step, on configs that reach every branch (the three action models,
 every observation feature, several robots and sources, the authors' reward, sensor noise, a detection threshold,
 partial resets), and it leaves the arrays a caller holds (the last observations) alone, as the numpy step does."""
@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from odor_marl import SearchCore, make_config
-from odor_marl.actions import ACTION_MODELS
-from odor_marl.observations import FEATURES
+from odor_marl.world.actions import ACTION_MODELS
+from odor_marl.world.observations import FEATURES
 
 STATE = ("pos", "heading", "path", "steps", "status", "reading", "prev_reading", "wind", "found_by", "found_step",
          "found_source", "since", "trace", "travel", "travel_start", "obs", "t")  # fmt: skip

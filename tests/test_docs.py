@@ -77,7 +77,7 @@ def commands(page: Path) -> list[list[str]]:
 
 def _check_odor_marl(argv: list[str]) -> None:
     from experiments.cli import build_parser
-    from odor_marl.config import PRESETS
+    from odor_marl.world.config import PRESETS
 
     try:
         args = build_parser().parse_args(argv)

@@ -13,7 +13,7 @@ from pettingzoo.test import api_test, parallel_api_test
 
 import odor_marl
 from odor_marl import make_config, parallel_env
-from odor_marl.core import FOUND, STATUS
+from odor_marl.world.core import FOUND, STATUS
 
 #: Every preset and task: PettingZoo's six tests run on each (``test_pettingzoo_tests``).
 PRESET_NAMES = sorted(odor_marl.PRESETS)
@@ -49,7 +49,7 @@ def test_pettingzoo_tests(name):
 
     from pettingzoo.test import max_cycles_test, parallel_seed_test, render_test, seed_test
 
-    from odor_marl import odor_search_v0
+    from odor_marl.envs import odor_search_v0
 
     for frozen in (False, True):
         env = parallel_env(name, frozen_agents=frozen)
@@ -211,7 +211,7 @@ def test_gymnasium_make_registered_on_import():
 
 
 def test_infos_are_numbers_with_the_same_keys_every_step():
-    from odor_marl.search_env import INFO_KEYS
+    from odor_marl.envs.search_env import INFO_KEYS
 
     env = parallel_env("multi_4x2", max_steps=12)
     _, infos = env.reset(seed=2)
@@ -278,7 +278,7 @@ def test_a_last_step_that_mixes_found_and_truncated_robots_ends_all_truncated():
 
 
 def test_the_pettingzoo_module_convention():
-    from odor_marl import odor_search_v0
+    from odor_marl.envs import odor_search_v0
 
     api_test(odor_search_v0.env("multi_4x2"), num_cycles=30)
     assert isinstance(odor_search_v0.parallel_env("paper"), odor_search_v0.raw_env)

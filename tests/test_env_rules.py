@@ -9,9 +9,9 @@ import pytest
 from scipy import stats
 
 from odor_marl import GaussianPlume, SearchCore, make_config, parallel_env
-from odor_marl.actions import wrap_angle
-from odor_marl.core import STATUS
-from odor_marl.rendering import render_frame, save_video
+from odor_marl.envs.rendering import render_frame, save_video
+from odor_marl.world.actions import wrap_angle
+from odor_marl.world.core import STATUS
 
 
 def _place(env, robot: int, xy, heading: float | None = None) -> None:
@@ -114,7 +114,7 @@ def test_beta_one_and_alpha_one_head_upwind():
 
 def test_heading_blend_is_on_the_circle():
     """Blending -179 and 179 degrees halfway gives 180, not 0."""
-    from odor_marl.actions import levy_turn
+    from odor_marl.world.actions import levy_turn
 
     h = levy_turn(np.array(1.0), np.array(0.5), np.radians(-179.0), np.radians(179.0), np.array(0.3))
     assert abs(wrap_angle(h - np.pi)) < 1e-9
@@ -190,7 +190,7 @@ def test_observation_features_have_known_values():
     core = env.core
     core.pos[0] = [(30.0, 0.0), (31.0, 0.0), (30.0, 2.0), (20.0, 0.0)]
     core.heading[0] = np.pi  # facing -x, into the +x wind
-    from odor_marl.observations import observe
+    from odor_marl.world.observations import observe
 
     obs = observe(core)[0]
     np.testing.assert_allclose(obs[0, :2], [-1.0, 0.0], atol=1e-9)  # the wind blows from ahead

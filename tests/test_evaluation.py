@@ -10,10 +10,10 @@ import numpy as np
 import pytest
 
 from baselines import CONTROLLERS, FuzzyLevyTaxis, LevyWalk, SurgeCast
-from odor_marl import evaluation, make_config, parallel_env
-from odor_marl.controllers import env_actions
-from odor_marl.core import STATUS
-from odor_marl.evaluation import (
+from odor_marl import make_config, parallel_env
+from odor_marl.evaluation import monte_carlo
+from odor_marl.evaluation.controller import env_actions
+from odor_marl.evaluation.monte_carlo import (
     Trials,
     describe,
     evaluate,
@@ -24,6 +24,7 @@ from odor_marl.evaluation import (
     save_results,
     wilson_interval,
 )
+from odor_marl.world.core import STATUS
 
 
 def _trials(paths: list[np.ndarray], success: list[bool]) -> Trials:
@@ -112,7 +113,7 @@ def test_paired_test_needs_the_same_trials():
 
 
 def test_a_recorded_plume_replays_the_live_one_exactly():
-    from odor_marl.evaluation import record_plume
+    from odor_marl.evaluation.monte_carlo import record_plume
 
     cfg = make_config("paper_test", max_steps=30)
     plume = record_plume(cfg, 12, seed=3)
@@ -131,7 +132,7 @@ def test_a_recorded_plume_replays_the_live_one_exactly():
 def test_teacher_data_pairs_match_the_teacher(tmp_path):
     import json
 
-    from odor_marl.datasets import collect_pairs, save_pairs
+    from odor_marl.evaluation.datasets import collect_pairs, save_pairs
 
     cfg = make_config("paper")
     pairs = collect_pairs(FuzzyLevyTaxis(), cfg, trials=6, seed=2)
@@ -208,7 +209,7 @@ def test_teacher_memberships_and_rules():
 
 def test_upwind_heads_into_the_wind():
     from baselines import Upwind
-    from odor_marl.controllers import Sensed
+    from odor_marl.evaluation.controller import Sensed
 
     wind = np.array([[[1.0, 1.0]], [[-2.0, 0.0]]])
     sensed = Sensed(np.zeros((2, 1)), np.zeros((2, 1)), wind, np.zeros((2, 1)))
@@ -225,7 +226,7 @@ def test_upwind_heads_into_the_wind():
 
 def test_multi_robot_results_carry_every_robot_and_source(tmp_path):
     from experiments.figures import plot_comparison
-    from odor_marl.evaluation import save_results
+    from odor_marl.evaluation.monte_carlo import save_results
 
     cfg = make_config("multi_4x2", max_steps=40)
     results, raw = evaluate({"surge_cast": SurgeCast(), "upwind": CONTROLLERS["upwind"]()}, cfg, trials=6, seed=1,
@@ -272,9 +273,9 @@ def test_evaluate_records_one_plume_and_hands_every_argument_to_run_trials(monke
     record, progress and that plume to run_trials for every policy; its defaults are the documented ones."""
     calls, recorded = [], []
     recording = types.SimpleNamespace(batch_size=3)
-    monkeypatch.setattr(evaluation, "record_plume", lambda c, n, s: recorded.append((n, s)) or recording)
-    monkeypatch.setattr(evaluation, "run_trials", lambda *a: calls.append(a) or "raw")
-    monkeypatch.setattr(evaluation, "metrics", lambda t, c: t)
+    monkeypatch.setattr(monte_carlo, "record_plume", lambda c, n, s: recorded.append((n, s)) or recording)
+    monkeypatch.setattr(monte_carlo, "run_trials", lambda *a: calls.append(a) or "raw")
+    monkeypatch.setattr(monte_carlo, "metrics", lambda t, c: t)
     controllers = {"p": "ctrl_p", "q": "ctrl_q"}
     assert evaluate(controllers, "paper", trials=3, seed=11, progress=False, record=True) == (
         {"p": "raw", "q": "raw"}, {"p": "raw", "q": "raw"})  # fmt: skip
@@ -296,8 +297,8 @@ def test_evaluate_records_one_plume_and_hands_every_argument_to_run_trials(monke
     evaluate({"p": "x"}, make_config("paper", plume={"model": "recorded"}), trials=2)
     assert recorded[-1] == (2, 0)
     recorded.clear()
-    monkeypatch.setattr(evaluation, "metrics", lambda t, c: None)
-    monkeypatch.setattr(evaluation.Trials, "concat", classmethod(lambda cls, parts: parts))
+    monkeypatch.setattr(monte_carlo, "metrics", lambda t, c: None)
+    monkeypatch.setattr(monte_carlo.Trials, "concat", classmethod(lambda cls, parts: parts))
     _, raw = evaluate({"p": "x"}, "paper", trials=450, seed=7)
     assert recorded == [(200, 7), (200, 207), (50, 407)] and len(raw["p"]) == 3
 
@@ -308,7 +309,7 @@ def test_batched_evaluation_equals_one_batch(monkeypatch):
     cfg = make_config("paper_test", max_steps=25)
     policies = {"teacher": FuzzyLevyTaxis(), "surge_cast": SurgeCast()}
     _, whole = evaluate(policies, cfg, trials=10, seed=3, progress=False, record=True)
-    monkeypatch.setattr(evaluation, "RECORD_BATCH", 4)
+    monkeypatch.setattr(monte_carlo, "RECORD_BATCH", 4)
     _, parts = evaluate(policies, cfg, trials=10, seed=3, progress=False, record=True)
     for name in policies:
         a, b = whole[name], parts[name]
@@ -341,7 +342,7 @@ def test_run_trials_uses_the_plume_it_is_given_and_keeps_paths_only_when_asked(m
         def close(self):
             pass
 
-    monkeypatch.setattr(evaluation, "tqdm", Bar)
+    monkeypatch.setattr(monte_carlo, "tqdm", Bar)
     for progress in (True, False):
         run_trials(CONTROLLERS["upwind"](), config, 2, progress=progress)
     run_trials(CONTROLLERS["upwind"](), config, 2)

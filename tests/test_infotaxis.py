@@ -8,12 +8,12 @@ import numpy as np
 import pytest
 
 from baselines.infotaxis import Infotaxis, binary_entropy
-from odor_marl.config import make_config
-from odor_marl.controllers import Sensed
-from odor_marl.evaluation import run_trials
-from odor_marl.likelihood import DetectionMap, estimate_detection_map, stored_detection_map, world_key
+from odor_marl.evaluation.controller import Sensed
+from odor_marl.evaluation.monte_carlo import run_trials
 from odor_marl.plume import compiled
 from odor_marl.plume.gaussian import GaussianPlume
+from odor_marl.world.config import make_config
+from odor_marl.world.detection import DetectionMap, estimate_detection_map, stored_detection_map, world_key
 
 
 def toy(table: np.ndarray, threshold: float = 1.0, **kw) -> Infotaxis:
@@ -140,7 +140,7 @@ def test_infotaxis_finds_the_source_of_the_analytic_plume_from_the_paper_rectang
 
 
 def test_every_task_has_its_stored_detection_map():
-    from odor_marl.tasks import TASKS
+    from odor_marl.world.tasks import TASKS
 
     for task in TASKS.values():
         for name in (task.name, task.test):

@@ -16,8 +16,8 @@ from stable_baselines3.common.utils import check_for_correct_spaces, is_vectoriz
 from stable_baselines3.common.vec_env import VecCheckNan, VecEnv, VecMonitor, VecNormalize  # noqa: E402
 
 from odor_marl import parallel_env  # noqa: E402
+from odor_marl.envs.search_env import INFO_KEYS  # noqa: E402
 from odor_marl.integrations.sb3 import CheckFiniteLosses, SearchVecEnv, make_sb3_vec_env  # noqa: E402
-from odor_marl.search_env import INFO_KEYS  # noqa: E402
 
 PRESET = "multi_4x2"
 N = 4

@@ -1,4 +1,4 @@
-"""Known answers for the action models (odor_marl/actions.py), written to kill the mutants that survived
+"""Known answers for the action models (odor_marl/world/actions.py), written to kill the mutants that survived
 the other tests (scripts/mutation.py): Eq. 11 at given uniform numbers, the direct model, and the inverse
 maps' clipping, shapes and dtype."""
 
@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from odor_marl import make_config
-from odor_marl.actions import LEVY_BOUNDS, decode, direct_action, levy_action, levy_turn
+from odor_marl.world.actions import LEVY_BOUNDS, decode, direct_action, levy_action, levy_turn
 
 
 def test_levy_turn_at_given_uniform_numbers():

@@ -13,7 +13,7 @@ import torch
 from scipy.cluster.vq import kmeans2
 
 from mcofis.model import MCOTSK, MCOTSKConfig, save_actor
-from odor_marl.actions import LEVY_BOUNDS
+from odor_marl.world.actions import LEVY_BOUNDS
 
 
 def _raises(message: str, **kw) -> None:

@@ -1,4 +1,4 @@
-"""Known answers for the rule book's step and outcomes (odor_marl/core.py: ``SearchCore.step``, ``_outcomes``),
+"""Known answers for the rule book's step and outcomes (odor_marl/world/core.py: ``SearchCore.step``, ``_outcomes``),
 written to kill the mutants that survived the other tests (scripts/mutation.py): the edges of the success
 disc and of the area, who found which source at which step in a batch, the Levy step's random numbers,
 float32 actions, the error messages, and what running and finished robots keep."""
@@ -9,11 +9,11 @@ import numpy as np
 import pytest
 
 from odor_marl import SearchCore, make_config
-from odor_marl.actions import decode, levy_action, upwind_direction
-from odor_marl.core import FOUND, LEFT, RUNNING
-from odor_marl.observations import observe
 from odor_marl.plume.filament import world_seeds
 from odor_marl.plume.rng import stream_keys, uniform
+from odor_marl.world.actions import decode, levy_action, upwind_direction
+from odor_marl.world.core import FOUND, LEFT, RUNNING
+from odor_marl.world.observations import observe
 
 STAY = np.array([0.0, -1.0])  # direct model: no turn, step 0
 

@@ -14,8 +14,16 @@ from experiments.paper.report import over_seeds, paired_over_seeds, summarise
 from experiments.paper.reproduce import arm_labels, default_tree
 from experiments.settings import apply
 from odor_marl import make_config
-from odor_marl.core import FOUND, LEFT, TRUNCATED
-from odor_marl.evaluation import Trials, describe, mcnemar, median_success_trial, metrics, paired_test, wilson_interval
+from odor_marl.evaluation.monte_carlo import (
+    Trials,
+    describe,
+    mcnemar,
+    median_success_trial,
+    metrics,
+    paired_test,
+    wilson_interval,
+)
+from odor_marl.world.core import FOUND, LEFT, TRUNCATED
 
 # ----------------------------------------------------------------------------------------------- McNemar
 

@@ -10,12 +10,12 @@ import numpy as np
 import pytest
 
 from odor_marl import SearchCore, make_config
-from odor_marl.actions import levy_action, wrap_angle
 from odor_marl.plume.config import PlumeConfig
 from odor_marl.plume.filament import world_seeds
 from odor_marl.plume.puffs import PuffSet
 from odor_marl.plume.rng import stream_keys, uniform
 from odor_marl.plume.wind import WindField
+from odor_marl.world.actions import levy_action, wrap_angle
 
 # ------------------------------------------------------------------------------------------ Eq. 14 reward
 

@@ -14,8 +14,8 @@ from mcofis.algorithms.maddpg import MADDPG
 from mcofis.model import MCOTSK, MCOTSKConfig
 from mcofis.trainer import TrainConfig, Trainer
 from odor_marl import make_config
-from odor_marl.controllers import Sensed
-from odor_marl.rollout import Step
+from odor_marl.evaluation.controller import Sensed
+from odor_marl.evaluation.rollout import Step
 
 
 def _actor(outputs: int = 3) -> MCOTSK:

@@ -166,8 +166,8 @@ def test_behaviour_cloning_the_real_teacher():
     from baselines import FuzzyLevyTaxis
     from mcofis.controller import ActorController
     from odor_marl import make_config
-    from odor_marl.datasets import collect_pairs
-    from odor_marl.evaluation import evaluate
+    from odor_marl.evaluation.datasets import collect_pairs
+    from odor_marl.evaluation.monte_carlo import evaluate
 
     pairs = collect_pairs(FuzzyLevyTaxis(), make_config("paper"), trials=50, seed=0)
     actor, history = train_supervised(pairs["state"], pairs["action"])
@@ -182,7 +182,7 @@ def test_bc_and_rules_commands(tmp_path, capsys):
     from baselines import FuzzyLevyTaxis
     from experiments.cli import main
     from odor_marl import make_config
-    from odor_marl.datasets import collect_pairs, save_pairs
+    from odor_marl.evaluation.datasets import collect_pairs, save_pairs
 
     cfg = make_config("paper")
     data = save_pairs(tmp_path / "teacher", collect_pairs(FuzzyLevyTaxis(), cfg, trials=10, seed=1), cfg)

@@ -7,10 +7,10 @@ import math
 import numpy as np
 import pytest
 
-from odor_marl.config import make_config
-from odor_marl.controllers import OdourBlind, Sensed
-from odor_marl.core import SearchCore
-from odor_marl.observations import feature_names, odour_columns
+from odor_marl.evaluation.controller import OdourBlind, Sensed
+from odor_marl.world.config import make_config
+from odor_marl.world.core import SearchCore
+from odor_marl.world.observations import feature_names, odour_columns
 
 
 class ScriptedPlume:
@@ -125,7 +125,7 @@ def test_the_hand_set_mcotsk_reproduces_memory_surge_and_cast(params):
     from baselines.surge_cast import MemorySurgeCast
     from mcofis.controller import ActorController
     from mcofis.handset import memory_surge_cast_actor
-    from odor_marl.evaluation import record_plume, run_trials
+    from odor_marl.evaluation.monte_carlo import record_plume, run_trials
 
     surge, amplitude, growth, angle = params
     config = make_config("search_lateral_v0_test", observations=OBS, action_model="wind",

@@ -13,7 +13,7 @@ from experiments.studies.multi import MultiConfig, cell_envs, multi, run_units
 from mcofis.algorithms.ddpg import DDPGConfig
 from mcofis.trainer import TrainConfig, Trainer
 from odor_marl import make_config
-from odor_marl.datasets import collect_pairs
+from odor_marl.evaluation.datasets import collect_pairs
 
 TINY = {"robots": [1, 2], "sources": [1], "seeds": 1, "teacher_trials": 4, "episodes": 4, "worlds": 2,
         "test_trials": 6, "methods": ["teacher", "bc", "bc + iddpg (per robot)", "bc + maddpg"]}  # fmt: skip
@@ -79,7 +79,7 @@ def test_multi_report_on_hand_made_units():
     report sets the N = K = 1 cell beside a reproduction's pooled successes."""
     from experiments.studies.multi import MultiConfig
     from experiments.studies.multi_report import markdown, summarise_multi
-    from odor_marl.evaluation import wilson_interval
+    from odor_marl.evaluation.monte_carlo import wilson_interval
 
     def metrics(rate):
         steps = {"median": 20.0}

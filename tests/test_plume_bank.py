@@ -13,9 +13,9 @@ import pytest
 
 from experiments.cli import main
 from odor_marl import parallel_env
-from odor_marl.config import make_config
 from odor_marl.plume import BankPlume, FilamentPlume, PlumeConfig, make_plume, write_bank
 from odor_marl.plume import bank as bank_module
+from odor_marl.world.config import make_config
 
 M, T = 6, 20
 CONFIG = make_config("paper", max_steps=T)  # the task's plume (3-radius sensor cut-off), 20-step episodes

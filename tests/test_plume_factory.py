@@ -6,8 +6,7 @@ import numpy as np
 import pytest
 
 from odor_marl import parallel_env
-from odor_marl.config import make_config
-from odor_marl.evaluation import record_plume
+from odor_marl.evaluation.monte_carlo import record_plume
 from odor_marl.plume import (
     FilamentPlume,
     GaussianPlume,
@@ -17,6 +16,7 @@ from odor_marl.plume import (
     make_plume,
     register_plume,  # fmt: skip
 )
+from odor_marl.world.config import make_config
 
 
 class RampPlume:

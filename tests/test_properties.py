@@ -7,8 +7,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from odor_marl import make_config
-from odor_marl.actions import levy_action, levy_parameters, wrap_angle
 from odor_marl.plume import PlumeConfig
+from odor_marl.world.actions import levy_action, levy_parameters, wrap_angle
 
 finite = st.floats(-1e6, 1e6, allow_nan=False)
 

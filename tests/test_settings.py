@@ -45,7 +45,7 @@ def test_set_refuses_unknown_and_ambiguous_keys():
 
 def test_unknown_names_get_a_did_you_mean():
     from experiments.commands import policy
-    from odor_marl.config import make_config
+    from odor_marl.world.config import make_config
 
     with pytest.raises(ValueError, match=r"unknown setting \(did you mean 'noise_gain'\?\)"):
         apply({"search": make_config("paper")}, {"noise_gian": 2})

@@ -9,9 +9,9 @@ import pytest
 
 from baselines import FuzzyLevyTaxis, Straight, Upwind
 from odor_marl import make_config
-from odor_marl.controllers import OdourBlind, Sensed
-from odor_marl.evaluation import run_trials
-from odor_marl.observations import odour_columns
+from odor_marl.evaluation.controller import OdourBlind, Sensed
+from odor_marl.evaluation.monte_carlo import run_trials
+from odor_marl.world.observations import odour_columns
 
 TOY = {"episodes": 4, "snapshot_every": 2, "test_trials": 8, "teacher_trials": 4}
 

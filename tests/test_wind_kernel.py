@@ -181,8 +181,8 @@ def test_batches_give_the_same_plume_on_any_thread_count_and_leave_torchs_thread
 def test_indexed_concentration_equals_the_full_scan_bit_for_bit(per_source: bool):
     """The bucketed query (many points per world, a cut-off) sums the same puffs in the same slot order as
     the scan: equal bits at points on puffs, beside them, between them, beyond the area, in an empty world."""
-    from odor_marl.config import make_config
     from odor_marl.plume import puffs
+    from odor_marl.world.config import make_config
 
     cfg = make_config("search_two_sources_v0").plume
     plume = FilamentPlume(cfg, 3)

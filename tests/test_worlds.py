@@ -9,7 +9,6 @@ import numpy as np
 import pytest
 
 from experiments.studies.calibration import CalibrateConfig, calibrate, crossing
-from odor_marl.config import CALIBRATED_NOISE_GAIN, make_config
 from odor_marl.seeds import (
     CALIBRATION_FIRST,
     TEST_OFFSET,
@@ -18,6 +17,7 @@ from odor_marl.seeds import (
     check_test_trials,
     training_seeds,
 )
+from odor_marl.world.config import CALIBRATED_NOISE_GAIN, make_config
 
 
 def test_test_envs_differ_from_training_in_plumes_not_in_the_start_box():

@@ -13,7 +13,7 @@ import numpy as np
 from scipy import stats
 
 from experiments.settings import Tree
-from odor_marl.evaluation import mcnemar, wilson_interval
+from odor_marl.evaluation.monte_carlo import mcnemar, wilson_interval
 
 #: The paper's figures (read off its Figure 5 and text), for the report.
 PAPER = {"teacher": "~85 %", "supervised only": "~85 %", "supervised + RL": "> 95 %", "RL only": "~85 %",

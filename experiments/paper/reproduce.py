@@ -37,15 +37,15 @@ from mcofis.model import MCOTSK
 from mcofis.supervised import train_supervised
 from odor_marl import numerics
 from odor_marl.checks import check_choice, check_int
-from odor_marl.config import SearchConfig, make_config
-from odor_marl.controllers import OdourBlind
-from odor_marl.datasets import collect_pairs, save_pairs
-from odor_marl.evaluation import evaluate, median_success_trial, record_plume, save_results
+from odor_marl.evaluation.controller import OdourBlind
+from odor_marl.evaluation.datasets import collect_pairs, save_pairs
+from odor_marl.evaluation.monte_carlo import evaluate, median_success_trial, record_plume, save_results
 from odor_marl.io import atomic_path, write_json
-from odor_marl.observations import feature_names, odour_columns
 from odor_marl.plume import FilamentPlume
 from odor_marl.plume.render import save_snapshot
 from odor_marl.seeds import check_test_trials, first_trial
+from odor_marl.world.config import SearchConfig, make_config
+from odor_marl.world.observations import feature_names, odour_columns
 
 #: What the evaluation stage tests besides the snapshots (part of its cache key): a change reruns it.
 EVALUATED = ["teacher", "upwind", "straight", "blind levy", "blind direct", "RL only",

@@ -1,4 +1,4 @@
-"""``odor-marl benchmark``: every baseline on every task of the suite (``odor_marl.tasks``), judged against the
+"""``odor-marl benchmark``: every baseline on every task of the suite (``odor_marl.world.tasks``), judged against the
 task's blind ceiling.
 
 Per task (a *unit*, cached in ``out/tasks/NAME``), all on the task's test preset:
@@ -50,13 +50,13 @@ from experiments.studies.benchmark_report import task_picture, write_report
 from experiments.study import study_tree
 from odor_marl import numerics
 from odor_marl.checks import check_choice, check_int, check_number, coerce_numbers
-from odor_marl.config import SearchConfig, make_config
-from odor_marl.controllers import Controller
-from odor_marl.evaluation import Trials, evaluate, record_batches, wilson_interval
+from odor_marl.evaluation.controller import Controller
+from odor_marl.evaluation.monte_carlo import Trials, evaluate, record_batches, wilson_interval
 from odor_marl.io import write_json
-from odor_marl.likelihood import DetectionMap, stored_detection_map
 from odor_marl.seeds import BENCHMARK_FIRST, CALIBRATION_FIRST, VALIDATION_FIRST
-from odor_marl.tasks import TASKS, Task, task
+from odor_marl.world.config import SearchConfig, make_config
+from odor_marl.world.detection import DetectionMap, stored_detection_map
+from odor_marl.world.tasks import TASKS, Task, task
 
 #: The baselines that read odour.
 ODOUR = ("teacher", "surge_cast", "surge_cast (tuned)", "infotaxis", "space-aware infotaxis")

@@ -11,12 +11,12 @@ from matplotlib.patches import Rectangle
 
 from experiments.figures import _trial_frame
 from experiments.judging import BLIND
-from odor_marl.config import SearchConfig
-from odor_marl.controllers import Controller
-from odor_marl.evaluation import Trials, median_success_trial, record_plume, run_trials
+from odor_marl.evaluation.controller import Controller
+from odor_marl.evaluation.monte_carlo import Trials, median_success_trial, record_plume, run_trials
 from odor_marl.io import atomic_path
 from odor_marl.plotting import new_figure, save_figure
-from odor_marl.tasks import Task
+from odor_marl.world.config import SearchConfig
+from odor_marl.world.tasks import Task
 
 
 def _pct(x: float) -> str:

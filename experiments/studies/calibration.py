@@ -22,9 +22,9 @@ from baselines import CONTROLLERS
 from experiments.studies.cells import run_cells
 from experiments.study import study_tree
 from odor_marl.checks import check_int, check_number, coerce_numbers
-from odor_marl.config import make_config
 from odor_marl.io import write_json
 from odor_marl.seeds import WORLD_CALIBRATION_FIRST
+from odor_marl.world.config import make_config
 
 
 @dataclass(frozen=True)

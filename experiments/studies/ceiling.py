@@ -29,11 +29,11 @@ from mcofis.controller import ActorController
 from mcofis.model import MCOTSK
 from mcofis.supervised import train_supervised
 from odor_marl.checks import check_choice, check_int, coerce_numbers
-from odor_marl.config import make_config
-from odor_marl.datasets import collect_pairs
-from odor_marl.evaluation import wilson_interval
+from odor_marl.evaluation.datasets import collect_pairs
+from odor_marl.evaluation.monte_carlo import wilson_interval
 from odor_marl.io import write_json
 from odor_marl.seeds import CEILING_FIRST
+from odor_marl.world.config import make_config
 
 FORMS = ("teacher", "mcotsk")
 

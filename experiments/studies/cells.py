@@ -15,10 +15,10 @@ from tqdm.auto import tqdm
 
 from experiments.judging import BLIND, judge_odour, with_masked_twins
 from odor_marl import numerics
-from odor_marl.config import SearchConfig
-from odor_marl.controllers import Controller
-from odor_marl.evaluation import record_batches, run_trials, wilson_interval
+from odor_marl.evaluation.controller import Controller
+from odor_marl.evaluation.monte_carlo import record_batches, run_trials, wilson_interval
 from odor_marl.io import write_json
+from odor_marl.world.config import SearchConfig
 
 #: Where the wind direction is measured (m): the middle of the 20 m the robots travel upwind.
 WIND_PROBE = (15.0, 0.0)

@@ -13,10 +13,10 @@ from collections.abc import Callable
 import numpy as np
 
 from baselines.fuzzy_levy_taxis import CHANGE_SETS, READING_SET_NAMES, FuzzyLevyTaxis
-from odor_marl.actions import LEVY_BOUNDS
-from odor_marl.config import SearchConfig
-from odor_marl.controllers import Controller
-from odor_marl.evaluation import record_batches, run_trials
+from odor_marl.evaluation.controller import Controller
+from odor_marl.evaluation.monte_carlo import record_batches, run_trials
+from odor_marl.world.actions import LEVY_BOUNDS
+from odor_marl.world.config import SearchConfig
 
 
 class Scorer:

@@ -1,6 +1,6 @@
 """``odor-marl study memory``: MCOTSK actors with memory, trained by the framework on the benchmark's tasks.
 
-The actor (``memory_envs``) observes the memory features (``odor_marl.observations``: its reading, the time
+The actor (``memory_envs``) observes the memory features (``odor_marl.world.observations``: its reading, the time
 since its last detection, its travel along and across the wind since then, a leaky trace of its readings,
 its heading relative to the wind; and its nearest neighbours on the multi-robot tasks) and acts in the
 ``wind`` action model (a heading offset from upwind within +-max_turn, and a step), so that surging and
@@ -45,15 +45,15 @@ from mcofis.model import MCOTSK
 from mcofis.supervised import train_supervised
 from mcofis.trainer import Trainer
 from odor_marl import numerics
-from odor_marl.actions import ACTION_MODELS
 from odor_marl.checks import check_choice, check_int, coerce_numbers
-from odor_marl.config import SearchConfig, make_config
-from odor_marl.datasets import collect_pairs
-from odor_marl.evaluation import evaluate, record_batches
+from odor_marl.evaluation.datasets import collect_pairs
+from odor_marl.evaluation.monte_carlo import evaluate, record_batches
 from odor_marl.io import write_json
-from odor_marl.observations import feature_names
 from odor_marl.seeds import BENCHMARK_FIRST, CALIBRATION_FIRST
-from odor_marl.tasks import TASKS, task
+from odor_marl.world.actions import ACTION_MODELS
+from odor_marl.world.config import SearchConfig, make_config
+from odor_marl.world.observations import feature_names
+from odor_marl.world.tasks import TASKS, task
 
 #: The memory actor's observations (single robot; the multi-robot tasks add their neighbours).
 MEMORY_OBSERVATIONS = ("concentration", "since_detection", "travel", "trace", "upwind_heading")

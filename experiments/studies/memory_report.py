@@ -19,7 +19,7 @@ import numpy as np
 
 from experiments.judging import masked
 from experiments.paper.report import over_seeds, paired_over_seeds
-from odor_marl.evaluation import mcnemar
+from odor_marl.evaluation.monte_carlo import mcnemar
 from odor_marl.io import atomic_path, write_json
 
 SUPERVISED_RL = ("bc + ddpg", "bc + ddpg (warm-up)")

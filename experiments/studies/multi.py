@@ -33,10 +33,10 @@ from mcofis.supervised import train_supervised
 from mcofis.trainer import Trainer
 from odor_marl import numerics
 from odor_marl.checks import check_choice, check_int, coerce_numbers
-from odor_marl.config import SearchConfig, make_config
-from odor_marl.datasets import collect_pairs
-from odor_marl.evaluation import evaluate
+from odor_marl.evaluation.datasets import collect_pairs
+from odor_marl.evaluation.monte_carlo import evaluate
 from odor_marl.io import write_json
+from odor_marl.world.config import SearchConfig, make_config
 
 LAYOUTS = {1: ((5.0, 0.0),), 2: ((5.0, -3.0), (5.0, 3.0)), 3: ((5.0, -5.0), (5.0, 0.0), (5.0, 5.0))}
 BASELINES = ("teacher", "upwind", "straight", "surge_cast")
@@ -184,7 +184,7 @@ def typical_episode(out: Path, cfg: MultiConfig, summary: dict) -> Path | None:
     """A GIF of the median successful trial of the best learned method in the 4 x 2 cell (seed 0), or in the
     largest cell of the grid when it has no 4 x 2 one."""
     from experiments.figures import trial_video
-    from odor_marl.evaluation import median_success_trial, record_plume, run_trials
+    from odor_marl.evaluation.monte_carlo import median_success_trial, record_plume, run_trials
 
     n, k = (4, 2) if 4 in cfg.robots and 2 in cfg.sources else (max(cfg.robots), max(cfg.sources))
     learned = [m for m in summary["cells"][f"N{n}_K{k}"] if m not in BASELINES]

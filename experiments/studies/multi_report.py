@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from experiments.paper.report import over_seeds
-from odor_marl.evaluation import wilson_interval
+from odor_marl.evaluation.monte_carlo import wilson_interval
 from odor_marl.io import atomic_path, write_json
 
 FIGURES = {"success": "every source found (%)", "sources_found": "sources found (%)",

@@ -30,9 +30,9 @@ from mcofis.config import SupervisedConfig
 from mcofis.controller import ActorController
 from mcofis.supervised import train_supervised
 from odor_marl.checks import check_int, coerce_numbers
-from odor_marl.config import CALIBRATED_NOISE_GAIN, SearchConfig, make_config
-from odor_marl.datasets import collect_pairs
+from odor_marl.evaluation.datasets import collect_pairs
 from odor_marl.io import write_json
+from odor_marl.world.config import CALIBRATED_NOISE_GAIN, SearchConfig, make_config
 
 BOXES = {"rectangle": "paper_test", "wide box": "paper_wide_test"}
 FACTORS = {

@@ -35,8 +35,8 @@ from mcofis.algorithms.replay import ReplayBuffer
 from mcofis.algorithms.stacking import FlatNet, MaskedAdam, own_tensors
 from mcofis.config import DDPGConfig, TrainConfig
 from mcofis.model import MCOTSK, mcotsk_pass
-from odor_marl.config import SearchConfig
-from odor_marl.rollout import Step
+from odor_marl.evaluation.rollout import Step
+from odor_marl.world.config import SearchConfig
 
 
 class Critic(nn.Module):

@@ -9,7 +9,7 @@ robot step and per batch of episodes:
     clean = learner.act(obs)                         # (M, B, n, D) -> (M, B, n, A) in [-1, 1], no exploration
     noisy = learner.explore(k, clean[k])             # what member k's robots do while training
     ... env step ...
-    learner.observe(k, step, robots)                 # run k // G's worlds of the ``odor_marl.rollout.Step``
+    learner.observe(k, step, robots)                 # run k // G's worlds of the ``odor_marl.evaluation.rollout.Step``
     stats = learner.update(active)                   # (M,) bool -> per member {name: value} or {} (``STEP_STATS``)
     ...
     stats = learner.end_episodes(active)             # after a batch of episodes (``EPISODE_STATS``); an on-policy
@@ -29,7 +29,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from odor_marl.rollout import Step
+from odor_marl.evaluation.rollout import Step
 
 
 class Resumable:

@@ -23,9 +23,9 @@ from mcofis.algorithms.ddpg import DDPGConfig, soft_update, td_target
 from mcofis.algorithms.learner import OneRun, Resumable
 from mcofis.config import TrainConfig
 from mcofis.model import MCOTSK
-from odor_marl.config import SearchConfig
-from odor_marl.core import state_bounds
-from odor_marl.rollout import Step
+from odor_marl.evaluation.rollout import Step
+from odor_marl.world.config import SearchConfig
+from odor_marl.world.core import state_bounds
 
 
 class CentralCritic(nn.Module):

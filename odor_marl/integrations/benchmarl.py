@@ -21,7 +21,7 @@ S state size; BenchMARL adds its batch dimensions in front):
 ``("robot", "reward")``      (N, 1)   0 for robots that have finished
 ``("robot", "done" | "terminated" | "truncated")`` (N, 1)   each robot's outcome, kept once it has finished
 ``("robot", "mask")``        (N,)     robots still running (BenchMARL's losses do not read it)
-``("robot", "info", KEY)``   (N, ...) ``odor_marl.search_env.INFO_KEYS``, the ``info_spec``
+``("robot", "info", KEY)``   (N, ...) ``odor_marl.envs.search_env.INFO_KEYS``, the ``info_spec``
 ``"state"``                  (S,)     ``OdorSearchEnv.state()``, the ``state_spec``
 ``"done" | "terminated" | "truncated"``  (1,)   once every robot has finished
 
@@ -51,8 +51,8 @@ from benchmarl.environments.common import TaskClass
 from torchrl.data import Composite
 from torchrl.envs import EnvBase, PettingZooWrapper
 
-from odor_marl.config import SearchConfig, make_config
-from odor_marl.search_env import parallel_env
+from odor_marl.envs.search_env import parallel_env
+from odor_marl.world.config import SearchConfig, make_config
 
 #: the task-config keys that are not ``SearchConfig`` / ``PlumeConfig`` overrides
 _CONFIG, _RENDER = "config", "render"

@@ -13,7 +13,7 @@ reward 0 until every robot of its world has finished; then all N robots of that 
 with its last observation in ``infos[i]["terminal_observation"]`` (SB3's auto-reset convention) and
 ``infos[i]["TimeLimit.truncated"]`` True where the step limit ended that robot, and the world starts its
 next episode at once: the observation returned is the new episode's first. The done step's info also
-holds the robot's end-of-episode figures (``odor_marl.search_env.INFO_KEYS``, as the ParallelEnv's last
+holds the robot's end-of-episode figures (``odor_marl.envs.search_env.INFO_KEYS``, as the ParallelEnv's last
 infos).
 
 Seeds, as SB3's ``DummyVecEnv`` and SuperSuit's ``concat_vec_envs_v1`` give them: after ``seed(s)`` the next
@@ -39,11 +39,11 @@ from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.vec_env import VecEnv
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvIndices, VecEnvObs, VecEnvStepReturn
 
-from odor_marl.config import SearchConfig, make_config
-from odor_marl.core import TRUNCATED, SearchCore
-from odor_marl.observations import feature_bounds
-from odor_marl.search_env import robot_infos
+from odor_marl.envs.search_env import robot_infos
 from odor_marl.seeds import EpisodeSeeds
+from odor_marl.world.config import SearchConfig, make_config
+from odor_marl.world.core import TRUNCATED, SearchCore
+from odor_marl.world.observations import feature_bounds
 
 
 class SearchVecEnv(VecEnv):

@@ -33,9 +33,9 @@ from tensordict import TensorDict, TensorDictBase
 from torchrl.data import Bounded, Categorical, Composite, Unbounded
 from torchrl.envs import EnvBase
 
-from odor_marl.config import SearchConfig, make_config
-from odor_marl.core import SearchCore, state_bounds
 from odor_marl.seeds import EpisodeSeeds
+from odor_marl.world.config import SearchConfig, make_config
+from odor_marl.world.core import SearchCore, state_bounds
 
 GROUP = "robots"
 

@@ -46,7 +46,7 @@ def stream_keys(seeds: np.ndarray, n_streams: int, first: int = 0) -> np.ndarray
     """Keys of shape (B, n_streams) uint64 of streams first, ..., first + n_streams - 1 for B seeds >= 0.
 
     Stream numbers in use: 0-2 the plume (wind noise, release, transport), 3-5 the robots (start poses,
-    Levy steps, sensor noise), 6 the sensor noise of a detection-map estimate (``odor_marl.likelihood``).
+    Levy steps, sensor noise), 6 the sensor noise of a detection-map estimate (``odor_marl.world.detection``).
     """
     seeds = np.asarray(seeds, dtype=np.int64)
     if np.any(seeds < 0):

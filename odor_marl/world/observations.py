@@ -28,12 +28,12 @@ from typing import Protocol
 
 import numpy as np
 
-from odor_marl.actions import upwind_direction
 from odor_marl.plume.config import PlumeConfig
+from odor_marl.world.actions import upwind_direction
 
 
 class FeatureSettings(Protocol):
-    """What the features read of an ``odor_marl.config.SearchConfig`` (typed structurally: the config checks its
+    """What the features read of an ``odor_marl.world.config.SearchConfig`` (typed structurally: the config checks its
     ``observations`` against ``FEATURES``, so the two modules must not import each other)."""
 
     observations: tuple[str, ...]
@@ -48,7 +48,7 @@ class FeatureSettings(Protocol):
 
 
 class RobotState(Protocol):
-    """The robots' state the features read and the memory features update: an ``odor_marl.core.SearchCore``
+    """The robots' state the features read and the memory features update: an ``odor_marl.world.core.SearchCore``
     (arrays (B, N, ...); typed structurally, as the core builds on this module)."""
 
     config: FeatureSettings
@@ -69,7 +69,7 @@ class RobotState(Protocol):
 class Feature:
     """One observation feature. ``names(config)``: its components' names (their number is its width);
     ``bounds(config)``: their (low, high) lists; ``value(core, reading, blind)``: its (B, N, width) values, the numpy
-    statement that the compiled kernel (``odor_marl.core_kernel._observe``, by the feature's position in
+    statement that the compiled kernel (``odor_marl.world.core_kernel._observe``, by the feature's position in
     ``FEATURES``) follows; ``odour(name)``: whether a component comes from odour readings (``blind``
     observations replace those)."""
 

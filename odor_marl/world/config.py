@@ -13,7 +13,6 @@ from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
-from odor_marl.actions import ACTION_MODELS, LEVY_BOUNDS
 from odor_marl.checks import (
     check_bool,
     check_choice,
@@ -23,11 +22,12 @@ from odor_marl.checks import (
     did_you_mean,
     load_yaml,  # fmt: skip
 )
-from odor_marl.observations import FEATURES
 from odor_marl.plume.config import PlumeConfig, steps
 from odor_marl.plume.factory import check_model
 from odor_marl.seeds import TEST_OFFSET
-from odor_marl.tasks import benchmark_presets
+from odor_marl.world.actions import ACTION_MODELS, LEVY_BOUNDS
+from odor_marl.world.observations import FEATURES
+from odor_marl.world.tasks import benchmark_presets
 
 #: The robots' sensor drops each puff beyond 3 puff radii, as pompy's ConcentrationArrayGenerator
 #: (``kernel_rad_mult=3``) does, from whose arrays the authors' robots read. The exact Gaussian sum
@@ -65,11 +65,11 @@ class SearchConfig:
     heading as an offset in [-max_turn, max_turn] from the local upwind direction (0: upwind, +-pi/2:
     across the wind) and the step in [0, max_step], so surging and casting are constant actions.
 
-    Observations: the features named in ``observations`` (``odor_marl.observations.FEATURES``), concatenated; readings
-    are clipped to [0, reading_max], wind to +-wind_max; ``n_neighbours`` nearest other robots for the
-    "neighbours" feature. Memory features (``odor_marl.observations``): a detection is a reading above
-    ``memory_threshold``; the time since the last one (or the start) is capped at ``memory_horizon`` s;
-    the trace of readings decays with time constant ``trace_tau`` s.
+    Observations: the features named in ``observations`` (``odor_marl.world.observations.FEATURES``), concatenated;
+    readings are clipped to [0, reading_max], wind to +-wind_max; ``n_neighbours`` nearest other robots for the
+    "neighbours" feature. Memory features (``odor_marl.world.observations``): a detection is a reading above
+    ``memory_threshold``; the time since the last one (or the start) is capped at ``memory_horizon`` s; the trace of
+    readings decays with time constant ``trace_tau`` s.
 
     Reward (Eq. 14): ``success_reward`` at a source, ``boundary_penalty`` on leaving the area, else
     ``step_penalty`` + C / ``reward_c0`` * cos(theta_u - theta_a) ("paper"), or with the step length as
@@ -250,7 +250,7 @@ PRESETS: dict[str, dict[str, Any]] = {
     },
 }
 
-PRESETS.update(benchmark_presets())  # the benchmark's tasks (odor_marl.tasks), search_*_v0 and their tests
+PRESETS.update(benchmark_presets())  # the benchmark's tasks (odor_marl.world.tasks), search_*_v0 and their tests
 
 _SEARCH_FIELDS = {f.name for f in fields(SearchConfig)}
 _PLUME_FIELDS = {f.name for f in fields(PlumeConfig) if f.init}

@@ -25,14 +25,14 @@ from pathlib import Path
 import numpy as np
 from tqdm.auto import tqdm
 
-from odor_marl.config import SearchConfig
 from odor_marl.io import atomic_path
 from odor_marl.plume import make_plume
 from odor_marl.plume.rng import normal, stream_keys
 from odor_marl.seeds import MODEL_OFFSET
+from odor_marl.world.config import SearchConfig
 
 #: Where the package's detection maps live.
-DATA = Path(__file__).resolve().parent / "data" / "detection"
+DATA = Path(__file__).resolve().parents[1] / "data" / "detection"
 #: Bins are clipped to [EPS, 1 - EPS] so that no hit or miss makes a cell impossible.
 EPS = 1e-4
 FORMAT = 1
@@ -114,7 +114,8 @@ def stored_detection_map(config: SearchConfig) -> DetectionMap:
     path = stored_path(config)
     if not path.is_file():
         raise ValueError(f"no stored detection map for this world ({path.name}); measure one with "
-                         "odor_marl.likelihood.estimate_detection_map or python scripts/detection_maps.py")  # fmt: skip
+                         "odor_marl.world.detection.estimate_detection_map or "
+                         "python scripts/detection_maps.py")  # fmt: skip
     return DetectionMap.load(path).check_world(config)
 
 

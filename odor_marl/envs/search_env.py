@@ -11,12 +11,12 @@ from gymnasium.spaces import Box
 from gymnasium.utils import EzPickle
 from pettingzoo import ParallelEnv
 
-from odor_marl.config import SearchConfig, make_config
-from odor_marl.core import TRUNCATED, SearchCore
 from odor_marl.plume.filament import MAX_SEED
+from odor_marl.world.config import SearchConfig, make_config
+from odor_marl.world.core import TRUNCATED, SearchCore
 
 RENDER_MODES = ("human", "rgb_array")
-#: The keys of every info dict; ``status`` is a code of ``odor_marl.core.STATUS``; the last two are the
+#: The keys of every info dict; ``status`` is a code of ``odor_marl.world.core.STATUS``; the last two are the
 #: running straight-line distance from the start and the path length over it (1 before the robot moves),
 #: the paper's distance overhead at the robot's last step.
 INFO_KEYS = ("position", "heading", "path_length", "steps", "status", "found_source", "reading",
@@ -30,7 +30,7 @@ class OdorSearchEnv(ParallelEnv, EzPickle):
     ``observation_spaces`` / ``action_spaces``); actions are clipped to [-1, 1] (NaN or inf raise).
     Actions for robots that have finished are ignored (libraries such as TorchRL send actions for every
     robot of a group); a name that is no robot's raises. Infos hold finite numbers only, with the same keys
-    at every step (``INFO_KEYS``): the status as a code (``odor_marl.core.STATUS``), and the running
+    at every step (``INFO_KEYS``): the status as a code (``odor_marl.world.core.STATUS``), and the running
     straight-line distance and distance overhead, the paper's figures at the robot's last step. Seeding
     only through ``reset(seed=...)``: the episode then uses exactly that world seed (so it matches world
     ``seed`` of a batched ``SearchCore``); later resets without a seed draw their seeds from a generator
@@ -174,7 +174,7 @@ class OdorSearchEnv(ParallelEnv, EzPickle):
         if self.render_mode is None:
             gymnasium.logger.warn("render() called without a render_mode; pass render_mode to the constructor")
             return None
-        from odor_marl.rendering import render_frame, show_frame
+        from odor_marl.envs.rendering import render_frame, show_frame
 
         frame = render_frame(self.core, np.array(self.trajectory))
         if self.render_mode == "human":
@@ -205,7 +205,7 @@ def parallel_env(config: str | Path | SearchConfig | dict = "paper", render_mode
                  **overrides: Any) -> OdorSearchEnv:  # fmt: skip
     """The N-robot, K-source search as a native PettingZoo ``ParallelEnv``.
 
-    ``config`` is a preset name (``odor_marl.config.PRESETS``), a ``SearchConfig``, a dict, or a path to a
+    ``config`` is a preset name (``odor_marl.world.config.PRESETS``), a ``SearchConfig``, a dict, or a path to a
     YAML/JSON file; ``overrides`` replace single fields of ``SearchConfig`` or ``PlumeConfig``.
     """
     return OdorSearchEnv(config, render_mode=render_mode, **overrides)

@@ -26,15 +26,15 @@ import numpy as np
 from scipy import stats
 from tqdm.auto import tqdm
 
-from odor_marl.config import SearchConfig, make_config
-from odor_marl.controllers import Controller
-from odor_marl.core import FOUND, STATUS, SearchCore
+from odor_marl.evaluation.controller import Controller
+from odor_marl.evaluation.rollout import rollout
 from odor_marl.io import atomic_path, write_json
 from odor_marl.plume.factory import make_plume
 from odor_marl.plume.protocol import PlumeModel
 from odor_marl.plume.recorded import RecordedPlume
 from odor_marl.plume.tiled import TiledPlume
-from odor_marl.rollout import rollout
+from odor_marl.world.config import SearchConfig, make_config
+from odor_marl.world.core import FOUND, STATUS, SearchCore
 
 
 @dataclass

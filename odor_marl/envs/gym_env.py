@@ -8,8 +8,8 @@ from typing import Any
 import gymnasium
 import numpy as np
 
-from odor_marl.config import SearchConfig
-from odor_marl.search_env import RENDER_MODES, OdorSearchEnv
+from odor_marl.envs.search_env import RENDER_MODES, OdorSearchEnv
+from odor_marl.world.config import SearchConfig
 
 
 class PlumeSearchEnv(gymnasium.Env):

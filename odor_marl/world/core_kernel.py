@@ -4,11 +4,11 @@ readings and wind taken in, the memory features, the finite guard, the outcomes,
 the observations). The plume's own calls (``advance``, ``concentration_at``, ``wind_at``) and the sensor noise
 stay between them, in the plume's kernels.
 
-The numpy code of ``odor_marl.core``, ``odor_marl.actions`` and ``odor_marl.observations`` is the readable
-statement and the test oracle: these kernels evaluate the same expressions in the same order, element by element,
-so both paths give bit-identical episodes (``tests/test_core_kernel.py``; numpy's transcendental functions and
-numba's agree bit for bit under the pinned numeric code paths, ``odor_marl.numerics``). The switch is the plume's,
-``odor_marl.plume.compiled.USE_NUMBA`` (``ODOR_MARL_NO_NUMBA=1``).
+The numpy code of ``odor_marl.world.core``, ``odor_marl.world.actions`` and ``odor_marl.world.observations`` is the
+readable statement and the test oracle: these kernels evaluate the same expressions in the same order, element by
+element, so both paths give bit-identical episodes (``tests/test_core_kernel.py``; numpy's transcendental functions
+and numba's agree bit for bit under the pinned numeric code paths, ``odor_marl.numerics``). The switch is the
+plume's, ``odor_marl.plume.compiled.USE_NUMBA`` (``ODOR_MARL_NO_NUMBA=1``).
 """
 
 from __future__ import annotations
@@ -18,26 +18,27 @@ import math
 import numba
 import numpy as np
 
-from odor_marl.actions import ACTION_MODELS
-from odor_marl.observations import FEATURES
 from odor_marl.plume.rng import uniform_scalar
+from odor_marl.world.actions import ACTION_MODELS
+from odor_marl.world.observations import FEATURES
 
 #: The kernels' codes: each action model and observation feature by its position in its table
-#: (``odor_marl.actions.ACTION_MODELS``, ``odor_marl.observations.FEATURES``). The branches below are written
-#: against these numbers (numba compiles them as constants, and its cache follows this file only), so the tables'
-#: order is checked here, at import: a model or feature the kernels do not know is refused before any episode.
+#: (``odor_marl.world.actions.ACTION_MODELS``, ``odor_marl.world.observations.FEATURES``). The branches below are
+#: written against these numbers (numba compiles them as constants, and its cache follows this file only), so the
+#: tables' order is checked here, at import: a model or feature the kernels do not know is refused before any
+#: episode.
 LEVY, DIRECT, WIND = range(3)
 (CONCENTRATION, CONCENTRATION_CHANGE, WIND_FEATURE, HEADING, POSITION, NEIGHBOURS, SINCE_DETECTION, TRAVEL, TRACE,
  UPWIND_HEADING) = range(10)  # fmt: skip
 _KNOWN = (("levy", "direct", "wind"), ("concentration", "concentration_change", "wind", "heading", "position",
           "neighbours", "since_detection", "travel", "trace", "upwind_heading"))  # fmt: skip
 if (tuple(ACTION_MODELS), tuple(FEATURES)) != _KNOWN:
-    raise ImportError(f"odor_marl.core_kernel compiles the action models {_KNOWN[0]} and the features {_KNOWN[1]}, "
-                      f"in this order; the tables hold {tuple(ACTION_MODELS)} and {tuple(FEATURES)}: give the new "
-                      "entries their kernel branches and codes")  # fmt: skip
+    raise ImportError(f"odor_marl.world.core_kernel compiles the action models {_KNOWN[0]} and the features "
+                      f"{_KNOWN[1]}, in this order; the tables hold {tuple(ACTION_MODELS)} and {tuple(FEATURES)}: "
+                      "give the new entries their kernel branches and codes")  # fmt: skip
 MODEL_CODES = {name: k for k, name in enumerate(ACTION_MODELS)}
 FEATURE_CODES = {name: k for k, name in enumerate(FEATURES)}
-#: Robot status codes (``SearchCore.status``; ``odor_marl.core`` exports them).
+#: Robot status codes (``SearchCore.status``; ``odor_marl.world.core`` exports them).
 STATUS = ("running", "found_source", "left_area", "truncated", "all_found")
 RUNNING, FOUND, LEFT, TRUNCATED, ALL_FOUND = range(len(STATUS))
 _PI = np.pi

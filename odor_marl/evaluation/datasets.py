@@ -15,12 +15,12 @@ from pathlib import Path
 
 import numpy as np
 
-from odor_marl.actions import levy_parameters, rescale
-from odor_marl.config import SearchConfig
-from odor_marl.controllers import Controller
-from odor_marl.core import SearchCore
+from odor_marl.evaluation.controller import Controller
+from odor_marl.evaluation.rollout import rollout
 from odor_marl.io import atomic_path
-from odor_marl.rollout import rollout
+from odor_marl.world.actions import levy_parameters, rescale
+from odor_marl.world.config import SearchConfig
+from odor_marl.world.core import SearchCore
 
 
 def collect_pairs(

@@ -13,7 +13,7 @@ A task is a preset pair: ``NAME`` (training, teacher data: episode seeds from 0)
 (the same world with ``odor_marl.seeds.TEST_OFFSET`` added to every seed). The version suffix changes
 whenever a task's definition does, so published numbers keep their meaning. ``why`` says what makes
 odour indispensable there. Each task's detection likelihood for infotaxis ships with the package
-(``odor_marl.likelihood.stored_detection_map``, from ``python scripts/detection_maps.py``).
+(``odor_marl.world.detection.stored_detection_map``, from ``python scripts/detection_maps.py``).
 
 The robots observe no absolute position (the tasks' observations are the readings, the wind in the
 robot frame and the heading, plus neighbours for several robots); infotaxis keeps its own position
@@ -27,7 +27,7 @@ from typing import Any
 
 from odor_marl.seeds import TEST_OFFSET
 
-#: The calibrated wind meander of the paper's world (``odor_marl.config.CALIBRATED_NOISE_GAIN``).
+#: The calibrated wind meander of the paper's world (``odor_marl.world.config.CALIBRATED_NOISE_GAIN``).
 _GAIN = 1.8
 #: Observations of the single-robot tasks: the readings, the local wind in the robot frame, the heading.
 _SINGLE = ("concentration", "concentration_change", "wind", "heading")

@@ -25,14 +25,14 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from odor_marl import core_kernel
-from odor_marl.actions import decode, rescale, upwind_direction
-from odor_marl.config import SearchConfig
-from odor_marl.core_kernel import ALL_FOUND, FOUND, LEFT, RUNNING, STATUS, TRUNCATED  # noqa: F401  (exported)
-from odor_marl.observations import feature_bounds, memory_start, memory_update, observe
 from odor_marl.plume import PlumeModel, compiled, make_plume
 from odor_marl.plume.filament import world_seeds
 from odor_marl.plume.rng import normal, stream_keys, uniform
+from odor_marl.world import core_kernel
+from odor_marl.world.actions import decode, rescale, upwind_direction
+from odor_marl.world.config import SearchConfig
+from odor_marl.world.core_kernel import ALL_FOUND, FOUND, LEFT, RUNNING, STATUS, TRUNCATED  # noqa: F401  (exported)
+from odor_marl.world.observations import feature_bounds, memory_start, memory_update, observe
 
 _START, _LEVY, _SENSOR = range(3)  # robot random streams (global stream numbers 3-5)
 #: The arrays the numpy step binds anew after the plume step (the compiled one copies them, then writes in place).
@@ -50,7 +50,7 @@ def state_bounds(config: SearchConfig) -> tuple[np.ndarray, np.ndarray]:
 
 
 def kernel_arguments(config: SearchConfig) -> tuple:
-    """The config as the compiled step's arguments (``odor_marl.core_kernel``): the action model's code, the Levy
+    """The config as the compiled step's arguments (``odor_marl.world.core_kernel``): the action model's code, the Levy
     bounds (3, 2), (L_min, max step, max turn), the feature codes, the float scalars and the integer flags."""
     p = config.plume
     bounds = np.array([config.mu_bounds, config.alpha_bounds, config.beta_bounds], dtype=float)
@@ -130,7 +130,7 @@ class SearchCore:
         self.found_by = np.full((b, k), -1, dtype=np.int64)  # which robot found a source
         self.found_step = np.full((b, k), -1, dtype=np.int64)  # at which step
         self.reading, self.prev_reading, self.wind = np.zeros((b, n)), np.zeros((b, n)), np.zeros((b, n, 2))
-        self.since, self.trace = np.zeros((b, n)), np.zeros((b, n))  # memory features (odor_marl.observations)
+        self.since, self.trace = np.zeros((b, n)), np.zeros((b, n))  # memory features (odor_marl.world.observations)
         self.travel, self.travel_start = np.zeros((b, n, 2)), np.zeros((b, n, 2))
         self.obs = np.zeros((b, n, self.obs_size), dtype=np.float32)
 
@@ -222,7 +222,8 @@ class SearchCore:
         return self.obs, reward, finished & ~truncated, truncated
 
     def _step_compiled(self, actions: np.ndarray, act: np.ndarray) -> tuple[np.ndarray, ...]:
-        """``step`` through the compiled kernels of ``odor_marl.core_kernel``, bit-identical to ``_step_numpy``."""
+        """``step`` through the compiled kernels of ``odor_marl.world.core_kernel``, bit-identical to
+        ``_step_numpy``."""
         cfg, (b, n) = self.config, act.shape
         if self._kernel_args is None:
             self._kernel_args = kernel_arguments(cfg)

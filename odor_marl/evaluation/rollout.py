@@ -12,8 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from odor_marl.controllers import Sensed
-from odor_marl.core import SearchCore
+from odor_marl.evaluation.controller import Sensed
+from odor_marl.world.core import SearchCore
 
 #: A policy maps observations (B, N, D) and what the robots sense to actions (B, N, A) in [-1, 1].
 Policy = Callable[[np.ndarray, Sensed], np.ndarray]

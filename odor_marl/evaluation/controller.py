@@ -4,7 +4,7 @@ A controller sees only what a real robot could: its observation (the env's, e.g.
 [C_t, dC_t]) and what it senses directly, its own reading and its change, the wind at its position, its
 heading, its position in the arena (odometry) and whether it is still running (``Sensed``). It runs on
 B worlds x N robots at once and drives the ParallelEnv through ``env_actions``.
-``odor_marl.actions.levy_action`` / ``direct_action`` turn physical parameters into actions.
+``odor_marl.world.actions.levy_action`` / ``direct_action`` turn physical parameters into actions.
 """
 
 from __future__ import annotations
@@ -15,10 +15,10 @@ from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 
-from odor_marl.actions import upwind_direction
+from odor_marl.world.actions import upwind_direction
 
 if TYPE_CHECKING:
-    from odor_marl.core import SearchCore
+    from odor_marl.world.core import SearchCore
 
 
 @dataclass(frozen=True)

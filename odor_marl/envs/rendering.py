@@ -6,10 +6,10 @@ from pathlib import Path
 
 import numpy as np
 
-from odor_marl.core import SearchCore
 from odor_marl.io import atomic_path
 from odor_marl.plotting import ROBOT_COLOURS, new_figure, to_image
 from odor_marl.plume.render import draw_plume
+from odor_marl.world.core import SearchCore
 
 
 def render_frame(core: SearchCore, trajectory: np.ndarray | None = None, world: int = 0, dpi: int = 80) -> np.ndarray:

@@ -1,7 +1,7 @@
 """The env under PettingZoo's module convention: ``odor_search_v0.env()`` gives the AEC env,
 ``odor_search_v0.parallel_env()`` the parallel one, ``odor_search_v0.raw_env`` is the class.
 
-    from odor_marl import odor_search_v0
+    from odor_marl.envs import odor_search_v0
     env = odor_search_v0.parallel_env("multi_4x2", max_cycles=50)
 
 ``max_cycles`` is PettingZoo's name for the step limit (its ``max_cycles_test`` passes it); it sets the
@@ -13,10 +13,10 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from odor_marl.config import SearchConfig
-from odor_marl.search_env import OdorSearchEnv as raw_env
-from odor_marl.search_env import aec_env
-from odor_marl.search_env import parallel_env as _parallel_env
+from odor_marl.envs.search_env import OdorSearchEnv as raw_env
+from odor_marl.envs.search_env import aec_env
+from odor_marl.envs.search_env import parallel_env as _parallel_env
+from odor_marl.world.config import SearchConfig
 
 
 def _with_limit(overrides: dict[str, Any], max_cycles: int | None) -> dict[str, Any]:

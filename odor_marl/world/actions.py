@@ -16,8 +16,8 @@ import numpy as np
 
 
 class ActionSettings(Protocol):
-    """What the action models read of an ``odor_marl.config.SearchConfig`` (typed structurally, so that the config,
-    which checks its names against ``ACTION_MODELS``, and this module do not import each other)."""
+    """What the action models read of an ``odor_marl.world.config.SearchConfig`` (typed structurally, so that the
+    config, which checks its names against ``ACTION_MODELS``, and this module do not import each other)."""
 
     action_model: str
     mu_bounds: tuple[float, float]
