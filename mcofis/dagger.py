@@ -21,10 +21,10 @@ from mcofis.config import DAggerConfig, SupervisedConfig
 from mcofis.controller import ActorController
 from mcofis.model import MCOTSK
 from mcofis.supervised import train_supervised
-from odor_marl.config import SearchConfig
-from odor_marl.controllers import Controller
-from odor_marl.core import SearchCore
-from odor_marl.rollout import rollout
+from odor_marl.evaluation.controller import Controller
+from odor_marl.evaluation.rollout import rollout
+from odor_marl.world.config import SearchConfig
+from odor_marl.world.core import SearchCore
 
 
 def labelled_rollouts(student: Controller, teacher: Controller, config: SearchConfig, trials: int, seed: int,

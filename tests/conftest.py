@@ -64,7 +64,7 @@ def memory_clone(memory_teacher):
     from experiments.studies.memory import actor_config, memory_envs
     from mcofis.config import SupervisedConfig
     from mcofis.supervised import train_supervised
-    from odor_marl.datasets import collect_pairs
+    from odor_marl.evaluation.datasets import collect_pairs
 
     env, _ = memory_envs("search_lateral_v0", 0.1, 75.0)
     pairs = collect_pairs(memory_teacher, env, 10, 0)

@@ -8,7 +8,7 @@ from baselines.constant import ConstantAction
 from mcofis.config import DAggerConfig
 from mcofis.dagger import dagger, labelled_rollouts
 from odor_marl import make_config
-from odor_marl.datasets import collect_pairs
+from odor_marl.evaluation.datasets import collect_pairs
 
 
 def test_one_round_labels_the_states_the_mixture_visits_with_the_teachers_actions():

@@ -44,7 +44,7 @@ from experiments.studies.memory import (
     grid_actor,
     memory_envs,
     teacher_of,
-    tune_teacher,  # fmt: skip
+    tune_teacher,
 )
 from experiments.study import study_tree
 from experiments.training import method_file
@@ -56,12 +56,12 @@ from mcofis.supervised import train_supervised
 from mcofis.trainer import Trainer
 from odor_marl import numerics
 from odor_marl.checks import check_choice, check_int, coerce_numbers
-from odor_marl.config import SearchConfig
-from odor_marl.datasets import collect_pairs
-from odor_marl.evaluation import evaluate
+from odor_marl.evaluation.datasets import collect_pairs
+from odor_marl.evaluation.monte_carlo import evaluate
 from odor_marl.io import write_json
 from odor_marl.seeds import BENCHMARK_FIRST, CALIBRATION_FIRST
-from odor_marl.tasks import task
+from odor_marl.world.config import SearchConfig
+from odor_marl.world.tasks import task
 
 ARMS = ("bc", "dagger", "dagger + ddpg (paper)", "dagger + ddpg (horizon)", "dagger + ppo", "dagger + es",
         "ppo only", "cem")  # fmt: skip

@@ -20,9 +20,9 @@ from torch import nn
 
 from mcofis.config import ESConfig, TrainConfig
 from mcofis.model import MCOTSK, mcotsk_pass
-from odor_marl.config import SearchConfig
-from odor_marl.rollout import Step
+from odor_marl.evaluation.rollout import Step
 from odor_marl.seeds import training_seeds
+from odor_marl.world.config import SearchConfig
 
 
 def centred_ranks(fitness: np.ndarray) -> np.ndarray:

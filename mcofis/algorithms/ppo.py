@@ -27,8 +27,8 @@ from torch import nn
 
 from mcofis.config import PPOConfig, TrainConfig
 from mcofis.model import MCOTSK
-from odor_marl.config import SearchConfig
-from odor_marl.rollout import Step
+from odor_marl.evaluation.rollout import Step
+from odor_marl.world.config import SearchConfig
 
 
 def gae(reward: torch.Tensor, value: torch.Tensor, next_value: torch.Tensor, terminated: torch.Tensor,
