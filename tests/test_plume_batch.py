@@ -105,3 +105,39 @@ def test_a_partial_reset_equals_a_fresh_reset_of_those_worlds():
             np.testing.assert_array_equal(got, want)
     assert core.t.tolist() == [25, 18, 25]
     np.testing.assert_array_equal(core.state()[1], fresh.state()[0])
+
+
+def test_advancing_some_worlds_leaves_the_others_and_matches_advancing_all():
+    """``advance(d, worlds=mask)`` (the compiled path): the listed worlds end as if all had advanced, the others
+    stand still; a SearchCore that advances only its running worlds gives the same trials as one that advances
+    every world."""
+    from odor_marl import make_config
+    from odor_marl.evaluation.rollout import rollout
+    from odor_marl.plume import compiled
+    from odor_marl.world.core import SearchCore
+
+    if not compiled.USE_NUMBA:
+        pytest.skip("the numpy path advances every world")
+    some, every = FilamentPlume(PlumeConfig(), 3), FilamentPlume(PlumeConfig(), 3)
+    some.reset(7), every.reset(7)
+    before = _snapshot(some, 1)
+    some.advance(2.0, worlds=np.array([True, False, True]))
+    every.advance(2.0)
+    for w in (0, 2):
+        for key, value in _snapshot(some, w).items():
+            np.testing.assert_array_equal(value, _snapshot(every, w)[key], err_msg=key)
+    for key, value in _snapshot(some, 1).items():
+        np.testing.assert_array_equal(value, before[key], err_msg=key)
+    assert some.time[1] == 0.0 and (some.time[[0, 2]] == every.time[[0, 2]]).all()
+
+    config = make_config("paper_test", max_steps=60)
+    outcomes = []
+    for masked in (True, False):
+        core = SearchCore(config, batch_size=6)
+        core._advance_some = masked
+        rng = np.random.default_rng(0)
+        steps = list(rollout(core, lambda obs, sensed, g=rng: g.uniform(-1, 1, (6, 1, 3)), np.arange(6)))
+        outcomes.append((core.status.copy(), core.steps.copy(), core.path.copy(), [s.obs for s in steps]))
+    assert len(outcomes[0][3]) > min(outcomes[0][1].ravel()) + 1  # some worlds finished before others
+    for a, b in zip(*outcomes, strict=True):
+        np.testing.assert_array_equal(np.asarray(a), np.asarray(b))

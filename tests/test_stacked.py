@@ -159,7 +159,10 @@ def test_one_run_of_the_trainer_is_the_reference_loop_bit_for_bit(case):
         ddpg, train = DDPGConfig(learning_starts=8, batch_size=8), {"sharing": "per_agent", "reuse_plume": False}
     (lone,), runs = _trainers([4], search, ddpg, 6 // train.get("worlds", 1), episodes=6, snapshot_every=2, **train)
     assert len(lone["history"]["critic_loss"]) > 20
-    assert _states_equal(lone, runs.run_state_dict(0))
+    state = runs.run_state_dict(0)
+    steps = state.pop("robot_steps")  # the oracle predates the counter: every episode's robots, at most max_steps
+    assert 6 <= steps <= 6 * search.max_steps * search.n_robots
+    assert _states_equal(lone, state)
 
 
 def test_each_run_of_a_trainer_of_three_follows_its_reference_loop():

@@ -132,17 +132,23 @@ class FilamentPlume(PuffQueries):
         self.puffs.replace_worlds(worlds, fresh.puffs)
         self._step[worlds], self.time[worlds] = fresh._step, fresh.time
 
-    def advance(self, duration: float) -> None:
-        """Advance all worlds by ``duration`` s (a whole number of ``puff_dt``)."""
+    def advance(self, duration: float, worlds: np.ndarray | None = None) -> None:
+        """Advance all worlds by ``duration`` s (a whole number of ``puff_dt``). ``worlds`` (B,) bool: the compiled
+        path advances only these and leaves the others where they are (each world's plume is its own, so the
+        advanced ones are the same either way); the numpy path advances all."""
         if self._keys is None:
             raise RuntimeError("call reset(seed) before advance()")
-        self._run(steps("duration", duration, "puff_dt", self.config.puff_dt), self.config.puff_dt)
+        self._run(steps("duration", duration, "puff_dt", self.config.puff_dt), self.config.puff_dt, worlds)
 
-    def _run(self, n_steps: int, dt: float) -> None:
+    def _run(self, n_steps: int, dt: float, worlds: np.ndarray | None = None) -> None:
         wind_steps = round(dt / self.config.wind_dt)
         keys = self._keys
         if compiled.USE_NUMBA:
-            self._run_compiled(n_steps, dt, wind_steps)
+            self._run_compiled(n_steps, dt, wind_steps, worlds)
+            if worlds is not None:
+                for _ in range(n_steps):
+                    self.time = np.where(worlds, self.time + dt, self.time)
+                return
         else:
             for _ in range(n_steps):
                 self.wind.advance(wind_steps)
@@ -152,7 +158,7 @@ class FilamentPlume(PuffQueries):
         for _ in range(n_steps):
             self.time += dt
 
-    def _run_compiled(self, n_steps: int, dt: float, wind_steps: int) -> None:
+    def _run_compiled(self, n_steps: int, dt: float, wind_steps: int, worlds: np.ndarray | None = None) -> None:
         """``_run``'s loop in one compiled call (``kernel.run_steps``), bit-identical to it."""
         cfg, wind, noise, puffs = self.config, self.wind, self.wind.noise, self.puffs
         scale = cfg.centre_rel_diff_scale * np.sqrt(cfg.centre_rel_diff_dt * dt)
@@ -166,6 +172,7 @@ class FilamentPlume(PuffQueries):
             (puffs.data, puffs.n_live, puffs._release_cdf(dt), puffs.src_xy, dt, float(scale),
              cfg.puff_spread_rate * dt, cfg.puff_init_r_sq, (cfg.x_min, cfg.x_max, cfg.y_min, cfg.y_max),
              cfg.vertical_dispersion),
+            None if worlds is None else np.asarray(worlds, np.bool_),
         )  # fmt: skip
 
 

@@ -19,9 +19,10 @@ from odor_marl.plume.wind import _INIT_COUNTERS, _N_CORNERS, _bicubic_point, adv
 _X, _Y, _Z, _R_SQ, _SOURCE = range(5)  # the fields of PuffSet.data
 
 
-def run_steps(n_steps: int, keys: np.ndarray, puff_step: np.ndarray, wind: tuple, noise: tuple, puffs: tuple) -> None:
-    """Advance every world by ``n_steps`` puff steps, in place; worlds run in parallel threads (numba's thread
-    count) when there are several.
+def run_steps(n_steps: int, keys: np.ndarray, puff_step: np.ndarray, wind: tuple, noise: tuple, puffs: tuple,
+              active: np.ndarray | None = None) -> None:  # fmt: skip
+    """Advance every world (or those where ``active`` (B,) bool holds; the others stand still) by ``n_steps``
+    puff steps, in place; worlds run in parallel threads (numba's thread count) when there are several.
 
     Args:
         keys: (B, 3) uint64 stream keys (wind noise, release, transport).
@@ -34,11 +35,11 @@ def run_steps(n_steps: int, keys: np.ndarray, puff_step: np.ndarray, wind: tuple
             vertical dispersion).
     """
     run = _run_parallel if len(keys) > 1 and numba.get_num_threads() > 1 else _run_serial
-    run(n_steps, keys, puff_step, wind, noise, puffs)
+    run(n_steps, keys, puff_step, wind, noise, puffs, np.ones(len(keys), np.bool_) if active is None else active)
 
 
 def _run_worlds(n_steps: int, keys: np.ndarray, puff_step: np.ndarray, wind: tuple, noise: tuple,
-                puffs: tuple) -> None:  # fmt: skip
+                puffs: tuple, active: np.ndarray) -> None:  # fmt: skip
     """``run_steps``' loop: world after world (``prange`` runs them in threads when compiled parallel; each
     world touches only its own slices)."""
     grid, mean, ramp_x, ramp_y, coefs, wind_steps, gx_min, gy_min, dx, dy = wind
@@ -46,6 +47,8 @@ def _run_worlds(n_steps: int, keys: np.ndarray, puff_step: np.ndarray, wind: tup
     state, noise_step, m, g, substeps = noise
     data, n_live, cdf, src_xy, dt, scale, spread, init_r_sq, bounds, vertical = puffs
     for b in numba.prange(keys.shape[0]):
+        if not active[b]:
+            continue
         corner = np.empty((wind_steps, _N_CORNERS))
         for _ in range(n_steps):
             _corner_noise(keys[b, 0], noise_step[b], state[b], m, g, substeps, corner)

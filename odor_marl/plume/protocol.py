@@ -35,7 +35,11 @@ class PlumeModel(Protocol):
         ``SearchCore.reset(..., worlds=...)`` and the batched envs for RL libraries use."""
 
     def advance(self, duration: float) -> None:
-        """Advance all worlds by ``duration`` seconds."""
+        """Advance all worlds by ``duration`` seconds.
+
+        Optional: ``advance(duration, worlds=mask)`` may leave the worlds where ``mask`` (B,) is False as they
+        are; ``SearchCore`` passes the worlds with a robot still running (a finished world is not read again
+        before its reset), which saves the plume steps of an episode batch's long tail."""
 
     def wind_at(self, points: np.ndarray) -> np.ndarray:
         """Wind velocity (m/s) at ``points`` (B, Q, 2) -> (B, Q, 2)."""

@@ -21,6 +21,7 @@ Finished robots keep their pose, readings and last observation, and receive zero
 
 from __future__ import annotations
 
+import inspect
 from collections.abc import Sequence
 
 import numpy as np
@@ -73,6 +74,9 @@ class SearchCore:
         if plume is None:
             plume = make_plume(config.plume, batch_size, config.max_steps, config.step_duration)
         self.plume = plume
+        # a plume that can leave worlds standing (``PlumeModel.advance``'s optional ``worlds``) advances only those
+        # with a robot still running: a finished world's plume is never read again before its reset
+        self._advance_some = "worlds" in inspect.signature(plume.advance).parameters
         if self.plume.batch_size != batch_size:
             raise ValueError(f"plume.batch_size = {self.plume.batch_size} differs from batch_size = {batch_size}")
         self.batch_size = batch_size
@@ -178,6 +182,13 @@ class SearchCore:
             return self._step_compiled(actions, act)
         return self._step_numpy(actions, act)
 
+    def _advance_plume(self, act: np.ndarray) -> None:
+        """The plume's step: every world, or those where a robot acts (``act`` (B, N)) when the plume can."""
+        if self._advance_some:
+            self.plume.advance(self.config.step_duration, worlds=act.any(axis=1))
+        else:
+            self.plume.advance(self.config.step_duration)
+
     def _step_numpy(self, actions: np.ndarray, act: np.ndarray) -> tuple[np.ndarray, ...]:
         """``step`` in numpy: the readable statement, and the oracle of its compiled twin (``core_kernel``)."""
         cfg = self.config
@@ -192,7 +203,7 @@ class SearchCore:
         self.pos = self.pos + moved
         self.path += length
         self.steps += act
-        self.plume.advance(cfg.step_duration)
+        self._advance_plume(act)
         self.t = self.t + 1
 
         reading = self._sense()
@@ -234,7 +245,7 @@ class SearchCore:
         upwind, moved, length = np.empty((b, n)), np.empty((b, n, 2)), np.empty((b, n))
         core_kernel.move(actions, act, self.heading, self.pos, self.path, self.steps, self.wind, self._keys[:, _LEVY],
                          self.t, model, bounds, *levy, upwind, moved, length)  # fmt: skip
-        self.plume.advance(cfg.step_duration)
+        self._advance_plume(act)
         self.t = self.t + 1
         new_reading, new_wind = self._sense(), self.plume.wind_at(self.pos)
         for name in _REBOUND + (_MEMORY if self.memory else ()):
