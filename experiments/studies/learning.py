@@ -1,8 +1,8 @@
 """``odor-marl study learning``: the reinforced stage from a DAgger clone, by DDPG, PPO and ES, at a fair budget.
 
-Per benchmark task and seed (a *unit*, cached in ``out/NAME/seed_S``), with the memory study's actor and teacher
-(``experiments.studies.memory``: memory features, the ``wind`` action model, a surge-and-cast teacher tuned on
-the benchmark's calibration trials):
+Per world (the benchmark's tasks, and the calibrated paper world with the paper's teacher and actor) and seed (a
+*unit*, cached in ``out/NAME/seed_S``); on a task, the memory study's actor and teacher (``experiments.studies.memory``:
+memory features, the ``wind`` action model, a surge-and-cast teacher tuned on the benchmark's calibration trials):
 
 - teacher data (``teacher_trials`` episodes) -> behaviour cloning (``bc``, the paper's supervised stage) ->
   DAgger from it (``dagger``; ``mcofis.dagger``), stopping within ``dagger.tolerance`` of the teacher on the
@@ -26,11 +26,14 @@ import copy
 import json
 import time
 from argparse import Namespace
+from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
+import torch
 
+from baselines.fuzzy_levy_taxis import FuzzyLevyTaxis
 from experiments.cache import cached_unit
 from experiments.executor import BACKENDS, run_units
 from experiments.judging import with_masked_twins
@@ -48,7 +51,7 @@ from experiments.studies.memory import (
 )
 from experiments.study import study_tree
 from experiments.training import method_file
-from mcofis.config import DAggerConfig, DDPGConfig, ESConfig, PPOConfig, SupervisedConfig, TrainConfig
+from mcofis.config import DAggerConfig, DDPGConfig, ESConfig, MCOTSKConfig, PPOConfig, SupervisedConfig, TrainConfig
 from mcofis.controller import ActorController
 from mcofis.dagger import dagger
 from mcofis.model import MCOTSK
@@ -56,15 +59,17 @@ from mcofis.supervised import train_supervised
 from mcofis.trainer import Trainer
 from odor_marl import numerics
 from odor_marl.checks import check_choice, check_int, coerce_numbers
+from odor_marl.evaluation.controller import Controller
 from odor_marl.evaluation.datasets import collect_pairs
 from odor_marl.evaluation.monte_carlo import evaluate
 from odor_marl.io import write_json
 from odor_marl.seeds import BENCHMARK_FIRST, CALIBRATION_FIRST
-from odor_marl.world.config import SearchConfig
-from odor_marl.world.tasks import task
+from odor_marl.world.config import SearchConfig, make_config
 
 ARMS = ("bc", "dagger", "dagger + ddpg (paper)", "dagger + ddpg (horizon)", "dagger + ppo", "dagger + es",
         "ppo only", "cem")  # fmt: skip
+#: The paper's world, calibrated (the teacher at the paper's ~85 %), beside the benchmark's tasks.
+PAPER_WORLD = "paper_calibrated"
 #: DDPG with a horizon that fits a task of 80-150 steps (the ``ddpg.*`` section's defaults in this study).
 HORIZON_DDPG = DDPGConfig(gamma=0.99, buffer_size=200_000, batch_size=128)
 
@@ -77,7 +82,7 @@ class LearningConfig:
     DAgger's stop and the curves), the CEM's (as the memory study's) and the test trials; ``benchmark``: the
     ``odor-marl benchmark`` folder the report compares with."""
 
-    tasks: tuple[str, ...] = SUITE
+    tasks: tuple[str, ...] = SUITE + (PAPER_WORLD,)
     seeds: int = 5
     arms: tuple[str, ...] = ARMS
     teacher_trials: int = 100
@@ -103,8 +108,7 @@ class LearningConfig:
         object.__setattr__(self, "tasks", tuple(self.tasks))
         object.__setattr__(self, "arms", tuple(self.arms))
         for name in self.tasks:
-            if task(name).reference:
-                raise ValueError(f"tasks: {name!r} is the reference task; the study trains on {list(SUITE)}")
+            check_choice("tasks", name, SUITE + (PAPER_WORLD,))
         for arm in self.arms:
             check_choice("arms", arm, ARMS)
         check_int("seeds", self.seeds, 1, 100)
@@ -121,11 +125,48 @@ class LearningConfig:
 
     def memory(self) -> MemoryConfig:
         """The memory study's settings this study shares (teacher tuning, the CEM, the paper-budget DDPG arm)."""
-        return MemoryConfig(tasks=self.tasks, seeds=self.seeds, teacher_trials=self.teacher_trials,
+        return MemoryConfig(tasks=(), seeds=self.seeds, teacher_trials=self.teacher_trials,
                             n_rules=self.n_rules, calibration_trials=self.calibration_trials,
                             cem_trials=self.cem_trials, cem_iterations=self.cem_iterations,
                             cem_population=self.cem_population, cem_elite=self.cem_elite,
                             test_trials=self.test_trials)  # fmt: skip
+
+
+@dataclass(frozen=True)
+class World:
+    """One world of the study: its training and test envs, its teacher in each, the actor's shape, its teacher
+    data's trials, what describes the teacher, and the from-scratch arm's start (a seed -> the authors' grid
+    initialisation)."""
+
+    train: SearchConfig
+    test: SearchConfig
+    teacher: Controller
+    test_teacher: Controller
+    actor: MCOTSKConfig
+    teacher_trials: int
+    about: dict
+    grid_actor: Callable[[int], MCOTSK]
+
+
+def world(out: Path, name: str, cfg: LearningConfig) -> World:
+    """Task ``name`` with the memory study's actor and teacher (``tune_teacher``, cached in ``out``), or the
+    calibrated paper world (``PAPER_WORLD``) with the paper's: Fuzzy Levy Taxis (Eqs. 11-13), its 50 trials of
+    teacher data and the paper's MCOTSK (10 rules on [C_t, dC_t], LayerNorm and ReLU, Levy outputs)."""
+    if name == PAPER_WORLD:
+        return World(make_config(name), make_config(f"{name}_test"), FuzzyLevyTaxis(), FuzzyLevyTaxis(),
+                     MCOTSKConfig(), 50, {"teacher": "Fuzzy Levy Taxis"}, _paper_grid_actor)  # fmt: skip
+    tuned = tune_teacher(out, name, cfg.memory())
+    train, test = memory_envs(name, tuned["threshold"], tuned["cast_angle"])
+    return World(train, test, teacher_of(train, tuned), teacher_of(test, tuned), actor_config(train, cfg.n_rules),
+                 cfg.teacher_trials, tuned, lambda seed: grid_actor(train, cfg.n_rules, seed))  # fmt: skip
+
+
+def _paper_grid_actor(seed: int) -> MCOTSK:
+    """The paper's RL-only start: the authors' grid initialisation, its random parts drawn from ``seed``."""
+    torch.manual_seed(seed)
+    actor = MCOTSK(MCOTSKConfig())
+    actor.init_grid()
+    return actor
 
 
 def train_curve(actor: MCOTSK, env: SearchConfig, learner, algorithm: str, worlds: int, budget: int, seed: int,
@@ -165,23 +206,21 @@ def run_unit(out: str, sections: tuple[tuple[str, object], ...], name: str, seed
     tree = dict(sections)
     cfg: LearningConfig = tree["learning"]
     folder = Path(out) / name / f"seed_{seed}"
-    tuned = tune_teacher(Path(out), name, cfg.memory())
-    train_env, test = memory_envs(name, tuned["threshold"], tuned["cast_angle"])
+    w = world(Path(out), name, cfg)
     others = {k: asdict(v) for k, v in tree.items() if k != "learning"}
     settings = json.loads(json.dumps({"learning": {**asdict(cfg), "tasks": None, "seeds": None, "backend": None,
                                                    "address": None, "benchmark": None}, **others, "task": name,
-                                      "seed": seed, "teacher": tuned, "train_env": train_env.to_dict(),
-                                      "test_env": test.to_dict()}))  # fmt: skip
+                                      "seed": seed, "teacher": w.about, "train_env": w.train.to_dict(),
+                                      "test_env": w.test.to_dict()}))  # fmt: skip
 
     def compute() -> dict:
         began = time.perf_counter()
-        teacher = teacher_of(train_env, tuned)
+        train_env, test, teacher = w.train, w.test, w.teacher
         score = Scorer(test, cfg.calibration_trials, BENCHMARK_FIRST)  # the trials the teacher was tuned on
-        teacher_score = score(teacher_of(test, tuned))
-        pairs = collect_pairs(teacher, train_env, cfg.teacher_trials, seed * cfg.teacher_trials)
+        teacher_score = score(w.test_teacher)
+        pairs = collect_pairs(teacher, train_env, w.teacher_trials, seed * w.teacher_trials)
         supervised = SupervisedConfig(seed=seed)
-        clone, history = train_supervised(pairs["state"], pairs["action"], actor_config(train_env, cfg.n_rules),
-                                          supervised)  # fmt: skip
+        clone, history = train_supervised(pairs["state"], pairs["action"], w.actor, supervised)
         student, rounds = dagger(clone, pairs, teacher, train_env, score, teacher_score, tree["dagger"], supervised,
                                  first_seed=10**6 + seed * 10**4)  # fmt: skip
         actors, curves = {"bc": clone, "dagger": student}, {}
@@ -194,7 +233,7 @@ def run_unit(out: str, sections: tuple[tuple[str, object], ...], name: str, seed
         for arm, (start, learner, algorithm, worlds) in learners(cfg, tree).items():
             if arm in cfg.arms:
                 t = time.perf_counter()
-                initial = student if start == "dagger" else grid_actor(train_env, cfg.n_rules, seed)
+                initial = student if start == "dagger" else w.grid_actor(seed)
                 actors[arm], curves[arm] = train_curve(initial, train_env, learner, algorithm, worlds, cfg.budget,
                                                        seed, score, cfg.curve_points)  # fmt: skip
                 timing[arm] = time.perf_counter() - t
@@ -206,10 +245,10 @@ def run_unit(out: str, sections: tuple[tuple[str, object], ...], name: str, seed
         actors = {a: actors[a] for a in ("bc", "dagger", *cfg.arms) if a in actors}
         for arm, actor in actors.items():
             actor.save(folder / "actors" / f"{method_file(arm)}.pt")
-        policies = {"teacher": teacher_of(test, tuned), **{arm: ActorController(a) for arm, a in actors.items()}}
+        policies = {"teacher": w.test_teacher, **{arm: ActorController(a) for arm, a in actors.items()}}
         everything = with_masked_twins(policies, test)
         results, raw = evaluate(everything, test, cfg.test_trials, 0, progress=False)
-        return {"task": name, "seed": seed, "teacher": {**tuned, "calibration_success": teacher_score},
+        return {"task": name, "seed": seed, "teacher": {**w.about, "calibration_success": teacher_score},
                 "pairs": int(len(pairs["state"])), "bc_epochs": len(history["train"]), "dagger": rounds,
                 "curves": curves, "cem_history": cem_history, "seconds_per_arm": timing,
                 "success": {p: results[p]["success_rate"] for p in everything},
@@ -224,7 +263,7 @@ def learning_study(out: str | Path, tree: dict, log=print) -> dict:
     out, cfg = Path(out), tree["learning"]
     write_json(out / "config.json", {**{k: asdict(v) for k, v in tree.items()}, "numerics": numerics.record()})
     for name in cfg.tasks:  # the teachers first, once per task (every unit of the task reads them)
-        tune_teacher(out, name, cfg.memory())
+        world(out, name, cfg)
     sections = tuple(tree.items())
     units = [(str(out), sections, name, s) for name in cfg.tasks for s in range(cfg.seeds)]
     done = run_units(run_unit, units, cfg.backend, cfg.address, label=lambda a: f"{a[2]}, seed {a[3]}", log=log)
