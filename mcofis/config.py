@@ -143,7 +143,9 @@ class PPOConfig:
     where they carry over: gamma 0.99, GAE lambda 0.95, clip 0.2, value coefficient 0.5, gradient norm 0.5, lr
     3e-4; ``epochs`` passes of ``minibatches`` per batch of episodes; ``log_std``: the Gaussian's initial log
     standard deviation in the [-1, 1] action space; ``anchor`` (decaying by ``anchor_decay`` per batch): the
-    weight of the squared distance to the starting actor's mean; ``hidden``: the value network's width."""
+    weight of the squared distance to the starting actor's mean; ``hidden``: the value network's width;
+    ``value_input``: the value network sees the robot's observation (``"local"``, IPPO) or that and the global
+    state (``"central"``, MAPPO's centralised value)."""
 
     lr: float = 3e-4
     value_lr: float = 1e-3
@@ -159,6 +161,7 @@ class PPOConfig:
     anchor: float = 1.0
     anchor_decay: float = 0.9
     hidden: int = 64
+    value_input: str = "local"
 
     def __post_init__(self) -> None:
         coerce_numbers(self)
@@ -176,6 +179,7 @@ class PPOConfig:
         check_number("anchor", self.anchor, 0.0, 1e6)
         check_number("anchor_decay", self.anchor_decay, 0.0, 1.0)
         check_int("hidden", self.hidden, 1, 10**5)
+        check_choice("value_input", self.value_input, ("local", "central"))
 
 
 @dataclass(frozen=True)

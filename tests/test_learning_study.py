@@ -21,7 +21,7 @@ def test_the_learning_study_at_toy_size_runs_every_arm_and_resumes(tmp_path, cap
     assert main(args) == 0
     summary = json.loads((out / "summary.json").read_text())
     task = summary["tasks"]["search_lateral_v0"]
-    assert set(task["rows"]) == {"teacher", *ARMS}
+    assert set(task["rows"]) == {"teacher", *ARMS} - {"dagger + ppo (central value)"}  # a one-robot task
     assert set(task["verdicts"]) == {"dagger + ddpg (paper)", "dagger + ddpg (horizon)", "dagger + ppo", "dagger + es"}
     for arm, curve in task["curves"].items():  # start, then the points of the budget, robot-steps rising
         steps = curve["robot_steps"]
@@ -40,7 +40,7 @@ def test_the_learning_study_at_toy_size_runs_every_arm_and_resumes(tmp_path, cap
 def test_the_learning_settings_are_checked_by_name():
     with pytest.raises(ValueError, match="arms"):
         LearningConfig(arms=("dagger + sac",))
-    with pytest.raises(ValueError, match="reference task"):
+    with pytest.raises(ValueError, match="tasks = 'paper' is not one of"):  # the reference task; paper_calibrated is
         LearningConfig(tasks=("paper",))
     with pytest.raises(ValueError, match="budget"):
         LearningConfig(budget=0)

@@ -87,3 +87,21 @@ def test_the_anchor_holds_the_policy_at_its_clone(memory_clone):
         with torch.no_grad():
             gaps.append((trainer.actors()[0](x) - clone.eval()(x)).abs().mean().item())
     assert gaps[1] < 0.5 * gaps[0]
+
+
+def test_the_central_value_sees_each_robots_observation_and_the_global_state(grid_actor):
+    """``value_input="central"`` (MAPPO): the value network's input is the observation beside the global state
+    (``state_bounds``), the actor's is unchanged, and the trainer hands the learner the states."""
+    from experiments.studies.memory import grid_actor as memory_grid_actor
+    from experiments.studies.memory import memory_envs
+    from odor_marl.world.core import state_bounds
+
+    env, _ = memory_envs("search_team_v0", 0.1, 75.0)
+    actor = memory_grid_actor(env, 4, 0)
+    run = TrainConfig(episodes=16, snapshot_every=8, worlds=4, reuse_plume=False, algorithm="ppo")
+    trainer = Trainer(actor, env, PPOConfig(value_input="central"), run)
+    member = trainer.learner.members[0]
+    assert trainer.learner.needs_state and env.n_robots > 1
+    assert member.value.net[0].in_features == actor.config.n_inputs + state_bounds(env)[0].size
+    trainer.run_episodes()
+    assert np.isfinite(trainer.histories[0]["value_loss"]).all() and len(trainer.histories[0]["value_loss"]) == 1

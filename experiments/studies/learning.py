@@ -11,7 +11,8 @@ memory features, the ``wind`` action model, a surge-and-cast teacher tuned on th
   gamma 0.9, for ``paper_budget`` = 30,000 robot-steps, the paper's 200 episodes of at most 150 steps), DDPG
   with a horizon and budget that fit the task (``dagger + ddpg (horizon)``: the ``ddpg.*`` settings, gamma 0.99
   and a buffer of 200,000 by default), PPO (``dagger + ppo``, ``ppo.*``) and ES (``dagger + es``, ``es.*``),
-  each ``budget`` robot-steps;
+  each ``budget`` robot-steps; on the multi-robot tasks also PPO with a centralised value network
+  (``dagger + ppo (central value)``, MAPPO's);
 - PPO from the authors' grid initialisation (``ppo only``), the same budget;
 - the cross-entropy search over every actor parameter from the DAgger clone (``cem``, the class's ceiling probe).
 
@@ -27,11 +28,12 @@ import json
 import time
 from argparse import Namespace
 from collections.abc import Callable
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
 import numpy as np
 import torch
+from tqdm.auto import tqdm
 
 from baselines.fuzzy_levy_taxis import FuzzyLevyTaxis
 from experiments.cache import cached_unit
@@ -66,8 +68,8 @@ from odor_marl.io import write_json
 from odor_marl.seeds import BENCHMARK_FIRST, CALIBRATION_FIRST
 from odor_marl.world.config import SearchConfig, make_config
 
-ARMS = ("bc", "dagger", "dagger + ddpg (paper)", "dagger + ddpg (horizon)", "dagger + ppo", "dagger + es",
-        "ppo only", "cem")  # fmt: skip
+ARMS = ("bc", "dagger", "dagger + ddpg (paper)", "dagger + ddpg (horizon)", "dagger + ppo",
+        "dagger + ppo (central value)", "dagger + es", "ppo only", "cem")  # fmt: skip
 #: The paper's world, calibrated (the teacher at the paper's ~85 %), beside the benchmark's tasks.
 PAPER_WORLD = "paper_calibrated"
 #: DDPG with a horizon that fits a task of 80-150 steps (the ``ddpg.*`` section's defaults in this study).
@@ -179,16 +181,19 @@ def train_curve(actor: MCOTSK, env: SearchConfig, learner, algorithm: str, world
     run = TrainConfig(episodes=episodes, snapshot_every=episodes, worlds=worlds, reuse_plume=False, seed=seed,
                       algorithm=algorithm)  # fmt: skip
     trainer = Trainer(copy.deepcopy(actor), env, learner, run)
+    bar = tqdm(total=budget, desc=algorithm, unit=" robot-steps", disable=None, leave=False)
     curve = [{"robot_steps": 0, "episodes": 0, "success": score(ActorController(copy.deepcopy(actor))),
               "return": None}]  # fmt: skip
     returns: list[float] = []
     while trainer.robot_steps[0] < budget:
         returns += trainer.run_episodes()[0].tolist()
+        bar.update(min(int(trainer.robot_steps[0]), budget) - bar.n)
         if trainer.robot_steps[0] >= budget * len(curve) / points or trainer.robot_steps[0] >= budget:
             final = copy.deepcopy(trainer.actors()[0]).eval()
             curve.append({"robot_steps": int(trainer.robot_steps[0]), "episodes": trainer.episode,
                           "success": score(ActorController(final)), "return": float(np.mean(returns))})  # fmt: skip
             returns = []
+    bar.close()
     return copy.deepcopy(trainer.actors()[0]).eval(), curve
 
 
@@ -196,6 +201,8 @@ def learners(cfg: LearningConfig, tree: dict) -> dict[str, tuple]:
     """Each budgeted arm: (start, learner config, algorithm, worlds)."""
     return {"dagger + ddpg (horizon)": ("dagger", tree["ddpg"], "ddpg", cfg.ddpg_worlds),
             "dagger + ppo": ("dagger", tree["ppo"], "ppo", cfg.ppo_worlds),
+            "dagger + ppo (central value)": ("dagger", replace(tree["ppo"], value_input="central"), "ppo",
+                                             cfg.ppo_worlds),
             "dagger + es": ("dagger", tree["es"], "es", cfg.es_worlds),
             "ppo only": ("grid", tree["ppo"], "ppo", cfg.ppo_worlds)}  # fmt: skip
 
@@ -231,7 +238,7 @@ def run_unit(out: str, sections: tuple[tuple[str, object], ...], name: str, seed
                 student, train_env, DDPGConfig(), "ddpg", 4, cfg.paper_budget, seed, score, cfg.curve_points)
             timing["dagger + ddpg (paper)"] = time.perf_counter() - t
         for arm, (start, learner, algorithm, worlds) in learners(cfg, tree).items():
-            if arm in cfg.arms:
+            if arm in cfg.arms and (train_env.n_robots > 1 or "central" not in arm):  # MAPPO: teams only
                 t = time.perf_counter()
                 initial = student if start == "dagger" else w.grid_actor(seed)
                 actors[arm], curves[arm] = train_curve(initial, train_env, learner, algorithm, worlds, cfg.budget,

@@ -23,7 +23,8 @@ from odor_marl.io import atomic_path, write_json
 from odor_marl.plotting import new_figure, save_figure
 
 #: The arms that learn from the DAgger clone (the target's candidates).
-FROM_CLONE = ("dagger + ddpg (paper)", "dagger + ddpg (horizon)", "dagger + ppo", "dagger + es")
+FROM_CLONE = ("dagger + ddpg (paper)", "dagger + ddpg (horizon)", "dagger + ppo", "dagger + ppo (central value)",
+              "dagger + es")
 TARGET = {"stable": -0.05, "cem": -0.03, "dagger": -0.02}
 
 

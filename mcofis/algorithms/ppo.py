@@ -14,7 +14,10 @@ standard deviations, proportional to the KL divergence of the two Gaussians), so
 clone instead of forgetting it while the value network is still wrong, and is free of it later. The actor runs
 without DropRule (eval mode), so that its distribution is a function of its parameters alone and the ratio is
 exactly 1 before the first step of a batch. With ``sharing="shared"`` the robots of a run share one actor and
-one value network (parameter sharing, as IPPO/MAPPO do); ``"per_agent"`` gives each robot its own.
+one value network (parameter sharing, as IPPO/MAPPO do); ``"per_agent"`` gives each robot its own. The
+multi-robot variant ``value_input="central"`` (MAPPO's agent-specific global state, Yu et al. 2022) feeds the
+value network the robot's observation and the global state (``SearchCore.state``: every robot's pose, reading
+and status, the sources found), while the actor still sees its own observation only.
 """
 
 from __future__ import annotations
@@ -29,6 +32,7 @@ from mcofis.config import PPOConfig, TrainConfig
 from mcofis.model import MCOTSK
 from odor_marl.evaluation.rollout import Step
 from odor_marl.world.config import SearchConfig
+from odor_marl.world.core import state_bounds
 
 
 def gae(reward: torch.Tensor, value: torch.Tensor, next_value: torch.Tensor, terminated: torch.Tensor,
@@ -76,13 +80,18 @@ class PPOMember:
 
     STATS = ("policy_loss", "value_loss", "entropy", "approx_kl", "clip_fraction", "std", "anchor")
 
-    def __init__(self, actor: MCOTSK, config: PPOConfig, seed: int) -> None:
-        self.config = config
+    def __init__(self, actor: MCOTSK, config: PPOConfig, seed: int,
+                 state_bounds: tuple[np.ndarray, np.ndarray] | None = None) -> None:  # fmt: skip
+        self.config, self.central = config, state_bounds is not None
         self.actor = copy.deepcopy(actor).eval()
         self.start = copy.deepcopy(actor).eval().requires_grad_(False)
+        mean, std = actor.input_mean, actor.input_std
+        if self.central:  # the global state standardised by its bounds: centre and half-range
+            low, high = (torch.from_numpy(b) for b in state_bounds)
+            mean, std = torch.cat([mean, (low + high) / 2]), torch.cat([std, (high - low) / 2])
         with torch.random.fork_rng():
             torch.manual_seed(seed)
-            self.value = ValueNet(actor.config.n_inputs, config.hidden, actor.input_mean, actor.input_std)
+            self.value = ValueNet(len(mean), config.hidden, mean, std)
         self.log_std = nn.Parameter(torch.full((actor.config.n_outputs,), float(config.log_std)))
         self.opt = torch.optim.Adam([{"params": [*self.actor.parameters(), self.log_std], "lr": config.lr},
                                      {"params": self.value.parameters(), "lr": config.value_lr}], eps=1e-5)  # fmt: skip
@@ -99,22 +108,28 @@ class PPOMember:
 
     def observe(self, step: Step, robots: np.ndarray) -> None:
         done = step.terminated | step.truncated
-        self.batch.append(tuple(a[:, robots] for a in (step.obs, step.action, step.reward, step.next_obs,
+        value_obs, value_next = step.obs, step.next_obs
+        if self.central:  # each robot's observation beside the global state
+            n = step.obs.shape[1]
+            value_obs = np.concatenate([step.obs, np.repeat(step.state[:, None], n, 1)], -1)
+            value_next = np.concatenate([step.next_obs, np.repeat(step.next_state[:, None], n, 1)], -1)
+        self.batch.append(tuple(a[:, robots] for a in (step.obs, step.action, step.reward, value_obs, value_next,
                                                        step.terminated, done, step.running)))  # fmt: skip
 
     def learn(self) -> dict[str, float]:
         """GAE over the collected episodes, then the minibatch epochs; clears the batch."""
         cfg = self.config
-        obs, action, reward, next_obs, terminated, done, running = (
-            torch.from_numpy(np.stack(x)) for x in zip(*self.batch, strict=True))
+        obs, action, reward, value_obs, value_next, terminated, done, running = (
+            torch.from_numpy(np.stack(x)) for x in zip(*self.batch, strict=True))  # fmt: skip
         self.batch = []
-        obs, next_obs, action = obs.float(), next_obs.float(), action.float()
+        obs, action, value_obs, value_next = obs.float(), action.float(), value_obs.float(), value_next.float()
         mask = running
         with torch.no_grad():
-            value, next_value = self.value(obs) * mask, self.value(next_obs) * mask
+            value, next_value = self.value(value_obs) * mask, self.value(value_next) * mask
             advantage, target = gae(reward.float() * mask, value, next_value, terminated, done, cfg.gamma,
                                     cfg.gae_lambda)  # fmt: skip
             obs, action, advantage, target = obs[mask], action[mask], advantage[mask], target[mask]
+            value_obs = value_obs[mask]
             logp_old = self.distribution(obs).log_prob(action).sum(-1)
             start_mean = self.start(obs)
         anchor = cfg.anchor * cfg.anchor_decay**self.iteration
@@ -125,21 +140,22 @@ class PPOMember:
             order = torch.randperm(n, generator=self.gen)
             for start in range(0, n - size + 1, size):
                 idx = order[start : start + size]
-                stats = self._step(obs[idx], action[idx], advantage[idx], target[idx], logp_old[idx],
-                                   start_mean[idx], anchor)  # fmt: skip
+                stats = self._step(obs[idx], value_obs[idx], action[idx], advantage[idx], target[idx],
+                                   logp_old[idx], start_mean[idx], anchor)  # fmt: skip
                 for k, v in stats.items():
                     sums[k] += v
                 count += 1
         self.iteration += 1
         return {**{k: v / max(count, 1) for k, v in sums.items()}, "anchor": anchor}
 
-    def _step(self, obs, action, advantage, target, logp_old, start_mean, anchor: float) -> dict[str, float]:
+    def _step(self, obs, value_obs, action, advantage, target, logp_old, start_mean,
+              anchor: float) -> dict[str, float]:  # fmt: skip
         cfg = self.config
         dist = self.distribution(obs)
         logp = dist.log_prob(action).sum(-1)
         adv = (advantage - advantage.mean()) / (advantage.std(unbiased=False) + 1e-8)
         policy_loss = clipped_loss(logp, logp_old, adv, cfg.clip)
-        value_loss = 0.5 * ((self.value(obs) - target) ** 2).mean()
+        value_loss = 0.5 * ((self.value(value_obs) - target) ** 2).mean()
         entropy = dist.entropy().sum(-1).mean()
         anchor_loss = ((dist.mean - start_mean) ** 2).sum(-1).mean()
         loss = policy_loss + cfg.value_coef * value_loss - cfg.entropy_coef * entropy + anchor * anchor_loss
@@ -178,10 +194,10 @@ class PPO:
 
     STEP_STATS: tuple[str, ...] = ()
     EPISODE_STATS = PPOMember.STATS
-    needs_state = False
 
     def __init__(self, members: list[PPOMember], groups: list[np.ndarray]) -> None:
         self.members, self.groups = members, groups
+        self.needs_state = members[0].central
 
     def actors(self, run: int) -> list[nn.Module]:
         g = len(self.groups)
@@ -223,6 +239,7 @@ def make_learner(actors: list[MCOTSK], search: SearchConfig, config: PPOConfig, 
     ``sharing="shared"``, else one per robot), member j of run k seeded ``runs[k].seed + j``."""
     n, g = search.n_robots, 1 if runs[0].sharing == "shared" else search.n_robots
     groups = [np.arange(n)] if g == 1 else [np.array([k]) for k in range(n)]
-    members = [PPOMember(actor, config, run.seed + j) for actor, run in zip(actors, runs, strict=True)
+    bounds = state_bounds(search) if config.value_input == "central" else None
+    members = [PPOMember(actor, config, run.seed + j, bounds) for actor, run in zip(actors, runs, strict=True)
                for j in range(g)]  # fmt: skip
     return PPO(members, groups)
