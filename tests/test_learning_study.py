@@ -29,12 +29,17 @@ def test_the_learning_study_at_toy_size_runs_every_arm_and_resumes(tmp_path, cap
         assert all(0 <= s <= 1 for s in curve["success"]), arm
     unit = json.loads((out / "search_lateral_v0" / "seed_0" / "unit.json").read_text())
     assert unit["dagger"][0]["round"] == 0 and unit["curves"]["dagger + ppo"][-1]["robot_steps"] >= 600
-    MCOTSK.load(out / "search_lateral_v0" / "seed_0" / "actors" / "dagger___ppo.pt")
+    MCOTSK.load(out / "search_lateral_v0" / "seed_0" / "arms" / "dagger___ppo" / "actor.pt")
     assert (out / "curves_search_lateral_v0.png").stat().st_size > 0
     assert "target **" in (out / "report.md").read_text()
     before = (out / "search_lateral_v0" / "seed_0" / "unit.json").read_bytes()
     assert main(args) == 0  # the units are read back, not trained again
     assert (out / "search_lateral_v0" / "seed_0" / "unit.json").read_bytes() == before
+    arms = out / "search_lateral_v0" / "seed_0" / "arms"
+    trained = {p: p.stat().st_mtime_ns for p in arms.glob("*/result.json")}
+    assert main([*args, "learning.test_trials=12"]) == 0  # other test trials: the unit again, no arm retrained
+    assert {p: p.stat().st_mtime_ns for p in arms.glob("*/result.json")} == trained
+    assert len(json.loads((out / "search_lateral_v0" / "seed_0" / "unit.json").read_text())["outcomes"]["bc"]) == 12
 
 
 def test_the_learning_settings_are_checked_by_name():

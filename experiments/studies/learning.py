@@ -36,7 +36,7 @@ import torch
 from tqdm.auto import tqdm
 
 from baselines.fuzzy_levy_taxis import FuzzyLevyTaxis
-from experiments.cache import cached_unit
+from experiments.cache import Stage, cached_unit
 from experiments.executor import BACKENDS, run_units
 from experiments.judging import with_masked_twins
 from experiments.studies.cem import Scorer
@@ -220,6 +220,23 @@ def run_unit(out: str, sections: tuple[tuple[str, object], ...], name: str, seed
                                       "seed": seed, "teacher": w.about, "train_env": w.train.to_dict(),
                                       "test_env": w.test.to_dict()}))  # fmt: skip
 
+    # a trained arm is its own stage: a killed unit resumes arm by arm, and adding arms or test trials retrains none
+    trained = json.loads(json.dumps({**settings, "learning": {**settings["learning"], "arms": None,
+                                                              "test_trials": None}}))  # fmt: skip
+
+    def stage(arm: str, train: Callable[[], tuple[MCOTSK, dict]]) -> tuple[MCOTSK, dict]:
+        """``train()``'s actor and plain-data result for ``arm``, from ``folder/arms/ARM`` when done before; the
+        actor is read back from its file either way, so a resumed unit goes on with the same numbers."""
+        sub = folder / "arms" / method_file(arm)
+        done = Stage(sub, {**trained, "arm": arm}, ["actor.pt", "result.json"])
+        if not done.done:
+            began = time.perf_counter()
+            actor, result = train()
+            actor.save(sub / "actor.pt")
+            write_json(sub / "result.json", {**result, "seconds": time.perf_counter() - began})
+            done.finish()
+        return MCOTSK.load(sub / "actor.pt").eval(), json.loads((sub / "result.json").read_text())
+
     def compute() -> dict:
         began = time.perf_counter()
         train_env, test, teacher = w.train, w.test, w.teacher
@@ -227,42 +244,50 @@ def run_unit(out: str, sections: tuple[tuple[str, object], ...], name: str, seed
         teacher_score = score(w.test_teacher)
         pairs = collect_pairs(teacher, train_env, w.teacher_trials, seed * w.teacher_trials)
         supervised = SupervisedConfig(seed=seed)
-        clone, history = train_supervised(pairs["state"], pairs["action"], w.actor, supervised)
-        student, rounds = dagger(clone, pairs, teacher, train_env, score, teacher_score, tree["dagger"], supervised,
-                                 first_seed=10**6 + seed * 10**4)  # fmt: skip
-        actors, curves = {"bc": clone, "dagger": student}, {}
-        timing = {}
-        if "dagger + ddpg (paper)" in cfg.arms:  # the paper's DDPG at the paper's budget, 4 worlds at once
-            t = time.perf_counter()
-            actors["dagger + ddpg (paper)"], curves["dagger + ddpg (paper)"] = train_curve(
-                student, train_env, DDPGConfig(), "ddpg", 4, cfg.paper_budget, seed, score, cfg.curve_points)
-            timing["dagger + ddpg (paper)"] = time.perf_counter() - t
+
+        def bc() -> tuple[MCOTSK, dict]:
+            clone, history = train_supervised(pairs["state"], pairs["action"], w.actor, supervised)
+            return clone, {"epochs": len(history["train"]), "pairs": int(len(pairs["state"]))}
+
+        clone, cloned = stage("bc", bc)
+        student, rounds = stage("dagger", lambda: _dagger(clone, pairs, w, score, teacher_score, tree, supervised,
+                                                          seed))  # fmt: skip
+        actors, results = {"bc": clone, "dagger": student}, {"bc": cloned, "dagger": rounds}
+        jobs = {"dagger + ddpg (paper)": lambda: train_curve(student, train_env, DDPGConfig(), "ddpg", 4,
+                                                             cfg.paper_budget, seed, score, cfg.curve_points)}
         for arm, (start, learner, algorithm, worlds) in learners(cfg, tree).items():
-            if arm in cfg.arms and (train_env.n_robots > 1 or "central" not in arm):  # MAPPO: teams only
-                t = time.perf_counter()
-                initial = student if start == "dagger" else w.grid_actor(seed)
-                actors[arm], curves[arm] = train_curve(initial, train_env, learner, algorithm, worlds, cfg.budget,
-                                                       seed, score, cfg.curve_points)  # fmt: skip
-                timing[arm] = time.perf_counter() - t
-        cem_history = []
-        if "cem" in cfg.arms:
-            t = time.perf_counter()
-            actors["cem"], cem_history = cem(student, test, cfg.memory(), seed)
-            timing["cem"] = time.perf_counter() - t
-        actors = {a: actors[a] for a in ("bc", "dagger", *cfg.arms) if a in actors}
-        for arm, actor in actors.items():
-            actor.save(folder / "actors" / f"{method_file(arm)}.pt")
+            initial = student if start == "dagger" else w.grid_actor(seed)
+            jobs[arm] = lambda i=initial, le=learner, al=algorithm, wo=worlds: train_curve(
+                i, train_env, le, al, wo, cfg.budget, seed, score, cfg.curve_points)  # fmt: skip
+        jobs["cem"] = lambda: cem(student, test, cfg.memory(), seed)
+        for arm in cfg.arms:
+            if arm in jobs and (train_env.n_robots > 1 or "central" not in arm):  # MAPPO: teams only
+                actors[arm], results[arm] = stage(arm, lambda f=jobs[arm]: _as_result(*f()))
         policies = {"teacher": w.test_teacher, **{arm: ActorController(a) for arm, a in actors.items()}}
         everything = with_masked_twins(policies, test)
-        results, raw = evaluate(everything, test, cfg.test_trials, 0, progress=False)
+        evaluated, raw = evaluate(everything, test, cfg.test_trials, 0, progress=False)
+        curves = {a: r["curve"] for a, r in results.items() if "curve" in r}
         return {"task": name, "seed": seed, "teacher": {**w.about, "calibration_success": teacher_score},
-                "pairs": int(len(pairs["state"])), "bc_epochs": len(history["train"]), "dagger": rounds,
-                "curves": curves, "cem_history": cem_history, "seconds_per_arm": timing,
-                "success": {p: results[p]["success_rate"] for p in everything},
+                "pairs": cloned["pairs"], "bc_epochs": cloned["epochs"], "dagger": rounds["rounds"],
+                "curves": curves, "cem_history": results.get("cem", {}).get("history", []),
+                "seconds_per_arm": {a: r["seconds"] for a, r in results.items()},
+                "success": {p: evaluated[p]["success_rate"] for p in everything},
                 "outcomes": {p: t.success.astype(int).tolist() for p, t in raw.items()},
                 "seconds": time.perf_counter() - began}  # fmt: skip
 
     return cached_unit(folder, settings, compute)
+
+
+def _dagger(clone: MCOTSK, pairs: dict, w: World, score: Scorer, teacher_score: float, tree: dict,
+            supervised: SupervisedConfig, seed: int) -> tuple[MCOTSK, dict]:  # fmt: skip
+    student, rounds = dagger(clone, pairs, w.teacher, w.train, score, teacher_score, tree["dagger"], supervised,
+                             first_seed=10**6 + seed * 10**4)  # fmt: skip
+    return student, {"rounds": rounds}
+
+
+def _as_result(actor: MCOTSK, trace: list[dict]) -> tuple[MCOTSK, dict]:
+    """A learner's (actor, curve) or the CEM's (actor, history) as an arm's result."""
+    return actor, {"curve" if trace and "robot_steps" in trace[0] else "history": trace}
 
 
 def learning_study(out: str | Path, tree: dict, log=print) -> dict:
