@@ -64,6 +64,7 @@ nav:
       - Reference report: reference/report.md
   - Benchmark: benchmark.md
   - Memory actors: memory.md
+  - The reinforced stage: learning.md
   - Many robots and sources: multi.md
   - Integrations:
       - integrations/index.md

@@ -142,7 +142,8 @@ class PPOConfig:
     """PPO from the clone (``mcofis.algorithms.ppo``; the paper has no PPO). CleanRL's continuous-control settings
     where they carry over: gamma 0.99, GAE lambda 0.95, clip 0.2, value coefficient 0.5, gradient norm 0.5, lr
     3e-4; ``epochs`` passes of ``minibatches`` per batch of episodes; ``log_std``: the Gaussian's initial log
-    standard deviation in the [-1, 1] action space; ``anchor`` (decaying by ``anchor_decay`` per batch): the
+    standard deviation in the [-1, 1] action space (-1.6, std 0.2, chosen over -1 on ``search_lateral_v0``'s
+    calibration trials); ``anchor`` (decaying by ``anchor_decay`` per batch): the
     weight of the squared distance to the starting actor's mean; ``hidden``: the value network's width;
     ``value_input``: the value network sees the robot's observation (``"local"``, IPPO) or that and the global
     state (``"central"``, MAPPO's centralised value)."""
@@ -154,7 +155,7 @@ class PPOConfig:
     clip: float = 0.2
     epochs: int = 4
     minibatches: int = 8
-    log_std: float = -1.0
+    log_std: float = -1.6
     entropy_coef: float = 0.0
     value_coef: float = 0.5
     max_grad_norm: float = 0.5
@@ -187,11 +188,13 @@ class ESConfig:
     """Evolution strategies from the clone (``mcofis.algorithms.es``; OpenAI-ES, Salimans et al. 2017):
     ``pairs`` antithetic pairs of perturbations per generation, of standard deviation ``sigma`` on every actor
     parameter; Adam with step ``lr`` on the centred-rank gradient estimate; ``fitness``: a world's episode
-    return (mean over its robots) or whether a robot of it found a source."""
+    return (mean over its robots) or whether a robot of it found a source. sigma 0.02 and lr 0.002 were the
+    one setting of five that did not lose success on ``search_lateral_v0``'s calibration trials (sigma 0.05
+    with lr 0.02, the first guess, fell from 32 % to 2-10 %)."""
 
     pairs: int = 16
-    sigma: float = 0.05
-    lr: float = 0.02
+    sigma: float = 0.02
+    lr: float = 0.002
     fitness: str = "return"
 
     def __post_init__(self) -> None:

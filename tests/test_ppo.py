@@ -58,7 +58,8 @@ def _trainer(clone, env, config=None, worlds=8):
 
 def test_ppo_from_a_clone_learns_on_a_benchmark_task_and_resumes_exactly(memory_clone):
     clone, env = memory_clone
-    trainer = _trainer(clone, env)
+    config = PPOConfig(log_std=-1.0)  # std 0.37: a toy batch's updates stay inside the trust region (KL < 0.1)
+    trainer = _trainer(clone, env, config)
     trainer.run_episodes()
     state = copy.deepcopy(trainer.run_state_dict())  # a checkpoint: the live tensors go on changing
     trainer.run_episodes()
@@ -69,7 +70,7 @@ def test_ppo_from_a_clone_learns_on_a_benchmark_task_and_resumes_exactly(memory_
     assert len(history["policy_loss"]) == 2 and history["anchor"] == [1.0, 0.9]
     assert 0 <= history["approx_kl"][0] < 0.1 and np.isfinite(history["value_loss"]).all()
     assert trainer.robot_steps[0] > 8 * 10
-    again = _trainer(clone, env)
+    again = _trainer(clone, env, config)
     again.load_run_state_dicts([state])
     again.run_episodes()
     for a, b in zip(again.actors()[0].state_dict().values(), actor.state_dict().values(), strict=True):

@@ -92,7 +92,7 @@ class LearningConfig:
     budget: int = 1_000_000
     paper_budget: int = 30_000
     ppo_worlds: int = 64
-    es_worlds: int = 64
+    es_worlds: int = 128
     ddpg_worlds: int = 16
     curve_points: int = 10
     calibration_trials: int = 200
