@@ -101,3 +101,24 @@ def test_a_run_saved_before_the_registry_resumes_as_ddpg(tmp_path, capsys):
     maddpg = ["train", "--set", "max_steps=10", "train.algorithm=maddpg", "--out", str(out), "--episodes", "4"]
     assert main([*maddpg, "--resume"]) == 2  # not the same run
     assert "train.algorithm: 'ddpg' -> 'maddpg'" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("algorithm", ["ppo", "es"])
+def test_the_train_command_resumes_ppo_and_es_exactly_and_writes_an_actor_evaluate_reads(algorithm, tmp_path):
+    """``odor-marl train --algorithm ppo|es``: 8 episodes then a resumed 8 more give the actor of 16 in one go;
+    its ``actor.pt`` is what ``odor-marl evaluate`` and ``odor-marl rules`` read."""
+    from experiments.cli import main
+    from mcofis.model import MCOTSK
+
+    common = ["train", "--algorithm", algorithm, "--set", "max_steps=12", "train.worlds=4", "train.snapshot_every=4"]
+    common += ["es.pairs=2"] if algorithm == "es" else []
+    whole, parts = tmp_path / "whole", tmp_path / "parts"
+    assert main([*common, "--episodes", "16", "--out", str(whole)]) == 0
+    assert main([*common, "--episodes", "8", "--out", str(parts)]) == 0
+    assert main([*common, "--episodes", "16", "--out", str(parts), "--resume"]) == 0
+    a, b = MCOTSK.load(whole / "actor.pt"), MCOTSK.load(parts / "actor.pt")
+    for x, y in zip(a.state_dict().values(), b.state_dict().values(), strict=True):
+        torch.testing.assert_close(x, y, rtol=0, atol=0)
+    assert (whole / "learning.csv").read_text() == (parts / "learning.csv").read_text()
+    assert main(["evaluate", "--policies", str(whole / "actor.pt"), "--trials", "4", "--out", str(tmp_path / "ev")]) == 0
+    assert main(["rules", str(whole / "actor.pt")]) == 0
