@@ -1,0 +1,89 @@
+"""Learning speed: robot-steps per second of each learner from a clone on ``search_lateral_v0``, and of the
+collection alone (the clone acting on the batched core, nothing learned), with every world's plume advanced
+to its batch's end or only the worlds with a robot still running (``SearchCore``'s default).
+
+    python scripts/bench_learning.py              # ~4 minutes on a 2-core machine
+    python scripts/bench_learning.py --steps 100000 --repeats 3
+
+Medians over the repeats, each repeat the cases in turn (side by side); the learners' settings are the learning
+study's (``experiments.studies.learning``). Writes results/bench_learning.json.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import statistics
+import time
+
+import odor_marl  # noqa: F401  isort: skip  (first: it pins the numeric code paths before numpy loads)
+import numpy as np
+
+from experiments.studies.learning import HORIZON_DDPG, LearningConfig
+from experiments.studies.memory import actor_config, memory_envs, teacher_of
+from mcofis.config import ESConfig, PPOConfig, SupervisedConfig, TrainConfig
+from mcofis.controller import ActorController
+from mcofis.supervised import train_supervised
+from mcofis.trainer import Trainer
+from odor_marl.evaluation.datasets import collect_pairs
+from odor_marl.evaluation.rollout import rollout
+from odor_marl.io import write_json
+from odor_marl.world.core import SearchCore
+
+TEACHER = {"surge_time": 2.0, "amplitude": 4.0, "growth": 0.25, "cast_angle": 75.0}
+
+
+def learner_rate(clone, env, config, algorithm: str, worlds: int, steps: int) -> float:
+    run = TrainConfig(episodes=worlds * 1000, snapshot_every=worlds * 1000, worlds=worlds, reuse_plume=False,
+                      algorithm=algorithm)  # fmt: skip
+    trainer = Trainer(clone, env, config, run)
+    start = time.perf_counter()
+    while trainer.robot_steps[0] < steps:
+        trainer.run_episodes()
+    return float(trainer.robot_steps[0] / (time.perf_counter() - start))
+
+
+def collection_rate(clone, env, worlds: int, steps: int, skip_finished: bool) -> float:
+    controller, done, batch = ActorController(clone), 0, 0
+    start = time.perf_counter()
+    while done < steps:
+        core = SearchCore(env, batch_size=worlds)
+        core._advance_some = skip_finished
+        for step in rollout(core, controller.act, np.arange(worlds) + batch * worlds):
+            done += int(step.running.sum())
+        batch += 1
+    return done / (time.perf_counter() - start)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--steps", type=int, default=30_000, help="robot-steps per case and repeat")
+    parser.add_argument("--repeats", type=int, default=3)
+    args = parser.parse_args()
+    env, _ = memory_envs("search_lateral_v0", 0.1, TEACHER["cast_angle"])
+    pairs = collect_pairs(teacher_of(env, TEACHER), env, 100, 0)
+    clone, _ = train_supervised(pairs["state"], pairs["action"], actor_config(env, 16), SupervisedConfig(seed=0))
+    study = LearningConfig()
+    cases = {
+        "collection, every plume to the batch's end": lambda: collection_rate(clone, env, 64, args.steps, False),
+        "collection, running worlds' plumes only": lambda: collection_rate(clone, env, 64, args.steps, True),
+        "ppo": lambda: learner_rate(clone, env, PPOConfig(), "ppo", study.ppo_worlds, args.steps),
+        "es": lambda: learner_rate(clone, env, ESConfig(), "es", study.es_worlds, args.steps),
+        "ddpg (task horizon)": lambda: learner_rate(clone, env, HORIZON_DDPG, "ddpg", study.ddpg_worlds, args.steps),
+    }
+    rates: dict[str, list[float]] = {name: [] for name in cases}
+    for _ in range(args.repeats):
+        for name, case in cases.items():
+            rates[name].append(case())
+    medians = {name: statistics.median(r) for name, r in rates.items()}
+    for name, rate in medians.items():
+        print(f"{name:45s} {rate:8.0f} robot-steps/s   (10^6 in {1e6 / rate / 60:.1f} min)")
+    first, second = list(medians)[:2]
+    print(f"running worlds' plumes only / every plume: {medians[second] / medians[first]:.2f}x")
+    write_json("results/bench_learning.json", {"robot_steps_per_s": medians, "all": rates, "steps": args.steps,
+                                                "cpu": platform.processor(), "cores": os.cpu_count()})  # fmt: skip
+
+
+if __name__ == "__main__":
+    main()
