@@ -120,5 +120,6 @@ def test_the_train_command_resumes_ppo_and_es_exactly_and_writes_an_actor_evalua
     for x, y in zip(a.state_dict().values(), b.state_dict().values(), strict=True):
         torch.testing.assert_close(x, y, rtol=0, atol=0)
     assert (whole / "learning.csv").read_text() == (parts / "learning.csv").read_text()
-    assert main(["evaluate", "--policies", str(whole / "actor.pt"), "--trials", "4", "--out", str(tmp_path / "ev")]) == 0
+    evaluate = ["evaluate", "--policies", str(whole / "actor.pt"), "--trials", "4", "--out", str(tmp_path / "ev")]
+    assert main(evaluate) == 0
     assert main(["rules", str(whole / "actor.pt")]) == 0
