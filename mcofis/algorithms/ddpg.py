@@ -30,7 +30,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from mcofis.algorithms.learner import Resumable
+from mcofis.algorithms.learner import Resumable, robot_groups
 from mcofis.algorithms.replay import ReplayBuffer
 from mcofis.algorithms.stacking import FlatNet, MaskedAdam, own_tensors
 from mcofis.config import DDPGConfig, TrainConfig
@@ -331,8 +331,8 @@ def make_learner(actors: list[MCOTSK], search: SearchConfig, config: DDPGConfig,
     """The trainer's DDPG ``Learner`` of S runs (registry entry ``"ddpg"``): per run, one ``DDPG`` per group of
     robots (every robot one group with ``sharing="shared"``, else one each), member j of run k seeded
     ``runs[k].seed + j``, and one DropRule generator per run seeded ``runs[k].seed``."""
-    n, g = search.n_robots, 1 if runs[0].sharing == "shared" else search.n_robots
-    groups = [np.arange(n)] if g == 1 else [np.array([k]) for k in range(n)]
+    groups = robot_groups(search.n_robots, runs[0].sharing)
+    g = len(groups)
     members, generators = [], []
     for actor, run in zip(actors, runs, strict=True):
         members += [DDPG(copy.deepcopy(actor).eval(), config, seed=run.seed + j) for j in range(g)]

@@ -18,6 +18,7 @@ import numpy as np
 import torch
 from torch import nn
 
+from mcofis.algorithms.learner import Members, robot_groups
 from mcofis.config import ESConfig, TrainConfig
 from mcofis.model import MCOTSK, mcotsk_pass
 from odor_marl.evaluation.rollout import Step
@@ -113,17 +114,17 @@ class ESMember:
             nn.utils.vector_to_parameters(self.theta.detach().clone(), self.actor.parameters())
 
 
-class ES:
+class ES(Members):
     """The trainer's ES ``Learner`` of S runs x G groups (``mcofis.algorithms.learner``). ``act`` gives the mean
     actors' actions (what the history records); ``explore`` replaces them with the perturbed actors' on the
     observations ``act`` last saw; a generation ends with each batch of episodes (``end_episodes``)."""
 
-    STEP_STATS: tuple[str, ...] = ()
     EPISODE_STATS = ESMember.STATS
     needs_state = False
 
     def __init__(self, members: list[ESMember], groups: list[np.ndarray], success_reward: float) -> None:
-        self.members, self.groups, self.success_reward = members, groups, success_reward
+        super().__init__(members, groups)
+        self.success_reward = success_reward
         self._obs: np.ndarray | None = None
 
     def world_seeds(self, seed: int, episode: int, worlds: int) -> np.ndarray:
@@ -131,15 +132,9 @@ class ES:
         e = self.members[0].episodes
         return np.tile(training_seeds(seed, episode, e), worlds // e)
 
-    def actors(self, run: int) -> list[nn.Module]:
-        g = len(self.groups)
-        return [m.actor for m in self.members[run * g : (run + 1) * g]]
-
     def act(self, obs: np.ndarray) -> np.ndarray:
         self._obs = obs
-        x = torch.from_numpy(np.asarray(obs, np.float32))
-        with torch.no_grad():
-            return np.stack([m.actor(x[k]).numpy() for k, m in enumerate(self.members)]).astype(np.float64)
+        return super().act(obs)
 
     def explore(self, member: int, actions: np.ndarray) -> np.ndarray:
         return self.members[member].explore(self._obs[member])
@@ -153,28 +148,12 @@ class ES:
     def observe(self, member: int, step: Step, robots: np.ndarray) -> None:
         self.members[member].observe(step, robots, self.success_reward)
 
-    def update(self, active: np.ndarray) -> list[dict[str, float]]:
-        return [{} for _ in self.members]
-
-    def end_episodes(self, active: np.ndarray) -> list[dict[str, float]]:
-        return [m.learn() if a else {} for m, a in zip(self.members, active, strict=True)]
-
-    def run_state_dict(self, run: int) -> dict:
-        g = len(self.groups)
-        return {"learners": [m.state_dict() for m in self.members[run * g : (run + 1) * g]]}
-
-    def load_run_state_dict(self, run: int, state: dict) -> None:
-        g = len(self.groups)
-        for m, s in zip(self.members[run * g : (run + 1) * g], state["learners"], strict=True):
-            m.load_state_dict(s)
-
 
 def make_learner(actors: list[MCOTSK], search: SearchConfig, config: ESConfig, runs: list[TrainConfig],
                  vectorised: bool | None = None) -> ES:  # fmt: skip
     """The trainer's ES (registry entry ``"es"``): per run one member per group of robots (one group with
     ``sharing="shared"``, else one per robot), member j of run k seeded ``runs[k].seed + j``."""
-    n, g = search.n_robots, 1 if runs[0].sharing == "shared" else search.n_robots
-    groups = [np.arange(n)] if g == 1 else [np.array([k]) for k in range(n)]
+    groups = robot_groups(search.n_robots, runs[0].sharing)
     members = [ESMember(actor, config, run.seed + j, run.worlds) for actor, run in zip(actors, runs, strict=True)
-               for j in range(g)]  # fmt: skip
+               for j in range(len(groups))]  # fmt: skip
     return ES(members, groups, search.success_reward)

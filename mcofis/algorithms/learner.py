@@ -89,6 +89,48 @@ class Learner(Protocol):
     def load_run_state_dict(self, run: int, state: dict) -> None: ...
 
 
+def robot_groups(n_robots: int, sharing: str) -> list[np.ndarray]:
+    """The robot indices of each group that shares an actor: all robots one group with ``sharing="shared"``,
+    else one group per robot."""
+    return [np.arange(n_robots)] if sharing == "shared" else [np.array([k]) for k in range(n_robots)]
+
+
+class Members:
+    """The bookkeeping of a ``Learner`` made of one member object per run and group (run-major, ``members``),
+    each with an ``actor``, ``learn()`` (after a batch of episodes) and ``state_dict`` / ``load_state_dict``:
+    ``actors``, the mean actions ``act``, ``update`` (nothing per step), ``end_episodes`` and the run states."""
+
+    STEP_STATS: tuple[str, ...] = ()
+
+    def __init__(self, members: list, groups: list[np.ndarray]) -> None:
+        self.members, self.groups = members, groups
+
+    def _of_run(self, run: int) -> list:
+        g = len(self.groups)
+        return self.members[run * g : (run + 1) * g]
+
+    def actors(self, run: int) -> list[nn.Module]:
+        return [m.actor for m in self._of_run(run)]
+
+    def act(self, obs: np.ndarray) -> np.ndarray:
+        x = torch.from_numpy(np.asarray(obs, np.float32))
+        with torch.no_grad():
+            return np.stack([m.actor(x[k]).numpy() for k, m in enumerate(self.members)]).astype(np.float64)
+
+    def update(self, active: np.ndarray) -> list[dict[str, float]]:
+        return [{} for _ in self.members]
+
+    def end_episodes(self, active: np.ndarray) -> list[dict[str, float]]:
+        return [m.learn() if a else {} for m, a in zip(self.members, active, strict=True)]
+
+    def run_state_dict(self, run: int) -> dict:
+        return {"learners": [m.state_dict() for m in self._of_run(run)]}
+
+    def load_run_state_dict(self, run: int, state: dict) -> None:
+        for m, s in zip(self._of_run(run), state["learners"], strict=True):
+            m.load_state_dict(s)
+
+
 class OneRun:
     """A ``Learner`` of one run from a lone algorithm that owns all N robots as one group (``act`` on (B, N, D),
     ``explore``, ``observe(step, robots)``, ``update()``, ``state_dict``, a ``noise_std``): MADDPG's centralised

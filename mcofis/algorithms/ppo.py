@@ -28,6 +28,7 @@ import numpy as np
 import torch
 from torch import nn
 
+from mcofis.algorithms.learner import Members, robot_groups
 from mcofis.config import PPOConfig, TrainConfig
 from mcofis.model import MCOTSK
 from odor_marl.evaluation.rollout import Step
@@ -187,26 +188,16 @@ class PPOMember:
         self.iteration = state["iteration"]
 
 
-class PPO:
+class PPO(Members):
     """The trainer's PPO ``Learner`` of S runs x G groups (members run-major, ``mcofis.algorithms.learner``):
     it acts through ``act`` / ``explore``, collects in ``observe`` and learns once per batch of episodes in
     ``end_episodes``."""
 
-    STEP_STATS: tuple[str, ...] = ()
     EPISODE_STATS = PPOMember.STATS
 
     def __init__(self, members: list[PPOMember], groups: list[np.ndarray]) -> None:
-        self.members, self.groups = members, groups
+        super().__init__(members, groups)
         self.needs_state = members[0].central
-
-    def actors(self, run: int) -> list[nn.Module]:
-        g = len(self.groups)
-        return [m.actor for m in self.members[run * g : (run + 1) * g]]
-
-    def act(self, obs: np.ndarray) -> np.ndarray:
-        x = torch.from_numpy(np.asarray(obs, np.float32))
-        with torch.no_grad():
-            return np.stack([m.actor(x[k]).numpy() for k, m in enumerate(self.members)]).astype(np.float64)
 
     def explore(self, member: int, actions: np.ndarray) -> np.ndarray:
         return actions + self.members[member]._noise(actions.shape)
@@ -217,29 +208,16 @@ class PPO:
     def observe(self, member: int, step: Step, robots: np.ndarray) -> None:
         self.members[member].observe(step, robots)
 
-    def update(self, active: np.ndarray) -> list[dict[str, float]]:
-        return [{} for _ in self.members]
-
     def end_episodes(self, active: np.ndarray) -> list[dict[str, float]]:
-        return [m.learn() if a and m.batch else {} for m, a in zip(self.members, active, strict=True)]
-
-    def run_state_dict(self, run: int) -> dict:
-        g = len(self.groups)
-        return {"learners": [m.state_dict() for m in self.members[run * g : (run + 1) * g]]}
-
-    def load_run_state_dict(self, run: int, state: dict) -> None:
-        g = len(self.groups)
-        for m, s in zip(self.members[run * g : (run + 1) * g], state["learners"], strict=True):
-            m.load_state_dict(s)
+        return super().end_episodes(active & np.array([bool(m.batch) for m in self.members]))
 
 
 def make_learner(actors: list[MCOTSK], search: SearchConfig, config: PPOConfig, runs: list[TrainConfig],
                  vectorised: bool | None = None) -> PPO:  # fmt: skip
     """The trainer's PPO (registry entry ``"ppo"``): per run one member per group of robots (one group with
     ``sharing="shared"``, else one per robot), member j of run k seeded ``runs[k].seed + j``."""
-    n, g = search.n_robots, 1 if runs[0].sharing == "shared" else search.n_robots
-    groups = [np.arange(n)] if g == 1 else [np.array([k]) for k in range(n)]
+    groups = robot_groups(search.n_robots, runs[0].sharing)
     bounds = state_bounds(search) if config.value_input == "central" else None
     members = [PPOMember(actor, config, run.seed + j, bounds) for actor, run in zip(actors, runs, strict=True)
-               for j in range(g)]  # fmt: skip
+               for j in range(len(groups))]  # fmt: skip
     return PPO(members, groups)
