@@ -49,3 +49,33 @@ def test_the_learning_settings_are_checked_by_name():
         LearningConfig(tasks=("paper",))
     with pytest.raises(ValueError, match="budget"):
         LearningConfig(budget=0)
+
+
+def test_the_training_plumes_are_the_live_plumes_of_the_training_seeds_cycled(tmp_path):
+    """Episode e of seed s on a bank of M replays the live plume of training realisation (s * 10^6 + e) mod M,
+    with the episode's own start; 0 realisations keep the live plume; a second call reuses the bank."""
+    from dataclasses import replace
+
+    import numpy as np
+
+    from experiments.studies.learning import training_env
+    from odor_marl.seeds import TRAINING_OFFSET, training_seeds
+    from odor_marl.world.config import make_config
+    from odor_marl.world.core import SearchCore
+
+    env = replace(make_config("search_lateral_v0"), max_steps=4)
+    assert training_env(tmp_path, "t", env, LearningConfig(training_plumes=0)) is env
+    banked = training_env(tmp_path, "t", env, LearningConfig(training_plumes=3))
+    bank = tmp_path / "t" / "plumes_3" / "bank.json"
+    assert banked.plume.model == f"bank:{bank.parent.resolve()}"
+    written = bank.stat().st_mtime_ns
+    assert training_env(tmp_path, "t", env, LearningConfig(training_plumes=3)) == banked
+    assert bank.stat().st_mtime_ns == written
+    seeds = training_seeds(2, 5, 4)  # realisations (2 * 10^6 + 5 + i) mod 3 = 1, 2, 0, 1
+    replay, live = SearchCore(banked, batch_size=4), SearchCore(env, batch_size=4)
+    with pytest.warns(UserWarning, match="holds the plumes of seeds"):
+        obs = replay.reset(seed=seeds)
+    assert np.array_equal(obs, live.reset(seed=seeds, plume_seed=TRAINING_OFFSET + np.array([1, 2, 0, 1])))
+    action = np.full((4, 1, env.action_size), 0.3)
+    for _ in range(3):
+        assert all(np.array_equal(a, b) for a, b in zip(replay.step(action), live.step(action), strict=True))

@@ -16,6 +16,13 @@ memory features, the ``wind`` action model, a surge-and-cast teacher tuned on th
 - PPO from the authors' grid initialisation (``ppo only``), the same budget;
 - the cross-entropy search over every actor parameter from the DAgger clone (``cem``, the class's ceiling probe).
 
+Every learner trains on the world's bank of ``training_plumes`` plume realisations (``odor_marl.plume.bank``),
+written once into ``out/NAME/plumes_M`` and shared by every arm and seed: the plume of training episode e of seed
+s is realisation (s * EPISODES_PER_SEED + e) mod M of the training seed block, its start and noise the episode's
+own. A bank replays the live plume of those seeds bit for bit and costs no simulation per step, so collection runs
+~8x faster than on a fresh live plume per episode (``training_plumes = 0``, the earlier setting).
+Calibration and test trials stay live plumes of their own seeds.
+
 Each learner's curve: calibration success of its actor (on the same calibration trials as the teacher's and
 DAgger's) and the mean training return, at ``curve_points`` points of its budget. The test: every arm on the
 task's test trials (the benchmark's) and again with its readings masked. ``learning_report`` judges it.
@@ -26,6 +33,7 @@ from __future__ import annotations
 import copy
 import json
 import time
+import warnings
 from argparse import Namespace
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, replace
@@ -65,7 +73,8 @@ from odor_marl.evaluation.controller import Controller
 from odor_marl.evaluation.datasets import collect_pairs
 from odor_marl.evaluation.monte_carlo import evaluate
 from odor_marl.io import write_json
-from odor_marl.seeds import BENCHMARK_FIRST, CALIBRATION_FIRST
+from odor_marl.plume import write_bank
+from odor_marl.seeds import BENCHMARK_FIRST, CALIBRATION_FIRST, TRAINING_OFFSET
 from odor_marl.world.config import SearchConfig, make_config
 
 ARMS = ("bc", "dagger", "dagger + ddpg (paper)", "dagger + ddpg (horizon)", "dagger + ppo",
@@ -80,7 +89,8 @@ HORIZON_DDPG = DDPGConfig(gamma=0.99, buffer_size=200_000, batch_size=128)
 class LearningConfig:
     """The tasks, ``seeds`` and ``arms``; each unit's sizes: teacher data, the actor's rules, every learner's
     ``budget`` of robot-steps (the paper-settings DDPG arm ``paper_budget``; ``ppo_worlds``, ``es_worlds``,
-    ``ddpg_worlds`` episodes at once), the curve's points, the calibration trials (the teacher's tuning,
+    ``ddpg_worlds`` episodes at once) on ``training_plumes`` recorded plume realisations (0: a fresh live plume
+    every episode), the curve's points, the calibration trials (the teacher's tuning,
     DAgger's stop and the curves), the CEM's (as the memory study's) and the test trials; ``benchmark``: the
     ``odor-marl benchmark`` folder the report compares with."""
 
@@ -94,6 +104,7 @@ class LearningConfig:
     ppo_worlds: int = 64
     es_worlds: int = 128
     ddpg_worlds: int = 16
+    training_plumes: int = 1000
     curve_points: int = 10
     calibration_trials: int = 200
     cem_trials: int = 100
@@ -117,6 +128,7 @@ class LearningConfig:
         for name in ("teacher_trials", "n_rules", "ppo_worlds", "es_worlds", "ddpg_worlds", "curve_points",
                      "calibration_trials", "cem_trials", "cem_population", "cem_elite"):  # fmt: skip
             check_int(name, getattr(self, name), 1, 10**6)
+        check_int("training_plumes", self.training_plumes, 0, 10**5)
         check_int("budget", self.budget, 1, 10**9)
         check_int("paper_budget", self.paper_budget, 1, 10**9)
         check_int("cem_iterations", self.cem_iterations, 0, 10**4)
@@ -163,6 +175,18 @@ def world(out: Path, name: str, cfg: LearningConfig) -> World:
                  cfg.teacher_trials, tuned, lambda seed: grid_actor(train, cfg.n_rules, seed))  # fmt: skip
 
 
+def training_env(out: Path, name: str, env: SearchConfig, cfg: LearningConfig) -> SearchConfig:
+    """``env`` on the world's bank of ``cfg.training_plumes`` training plumes, written into ``out/NAME/plumes_M``
+    the first time (resumable; ~1.7 MB per realisation of an 80-step task); ``env`` itself when 0."""
+    if not cfg.training_plumes:
+        return env
+    path = (out / name / f"plumes_{cfg.training_plumes}").resolve()
+    if not (path / "bank.json").is_file():
+        write_bank(path, env.plume, cfg.training_plumes, env.max_steps, env.step_duration,
+                   first_seed=TRAINING_OFFSET + env.seed_offset)  # fmt: skip
+    return replace(env, plume=replace(env.plume, model=f"bank:{path}"))
+
+
 def _paper_grid_actor(seed: int) -> MCOTSK:
     """The paper's RL-only start: the authors' grid initialisation, its random parts drawn from ``seed``."""
     torch.manual_seed(seed)
@@ -174,7 +198,7 @@ def _paper_grid_actor(seed: int) -> MCOTSK:
 def train_curve(actor: MCOTSK, env: SearchConfig, learner, algorithm: str, worlds: int, budget: int, seed: int,
                 score: Scorer, points: int) -> tuple[MCOTSK, list[dict]]:  # fmt: skip
     """``budget`` robot-steps (rounded up to whole batches of ``worlds`` episodes) of ``algorithm`` from ``actor``
-    on fresh plumes; the curve: at the start and after each of ``points`` equal parts of the budget, the robot-
+    on ``env``'s plumes; the curve: at the start and after each of ``points`` equal parts of the budget, the robot-
     steps and episodes so far, the actor's calibration success and the mean training return since the last
     point."""
     episodes = worlds * (10**7 // worlds)  # the loop stops on the budget, not on an episode count
@@ -186,7 +210,9 @@ def train_curve(actor: MCOTSK, env: SearchConfig, learner, algorithm: str, world
               "return": None}]  # fmt: skip
     returns: list[float] = []
     while trainer.robot_steps[0] < budget:
-        returns += trainer.run_episodes()[0].tolist()
+        with warnings.catch_warnings():  # a training bank is cycled on purpose: its seeds wrap around
+            warnings.filterwarnings("ignore", "plume bank .* holds the plumes of seeds")
+            returns += trainer.run_episodes()[0].tolist()
         bar.update(min(int(trainer.robot_steps[0]), budget) - bar.n)
         if trainer.robot_steps[0] >= budget * len(curve) / points or trainer.robot_steps[0] >= budget:
             final = copy.deepcopy(trainer.actors()[0]).eval()
@@ -253,12 +279,13 @@ def run_unit(out: str, sections: tuple[tuple[str, object], ...], name: str, seed
         student, rounds = stage("dagger", lambda: _dagger(clone, pairs, w, score, teacher_score, tree, supervised,
                                                           seed))  # fmt: skip
         actors, results = {"bc": clone, "dagger": student}, {"bc": cloned, "dagger": rounds}
-        jobs = {"dagger + ddpg (paper)": lambda: train_curve(student, train_env, DDPGConfig(), "ddpg", 4,
+        plumes = training_env(Path(out), name, train_env, cfg)
+        jobs = {"dagger + ddpg (paper)": lambda: train_curve(student, plumes, DDPGConfig(), "ddpg", 4,
                                                              cfg.paper_budget, seed, score, cfg.curve_points)}
         for arm, (start, learner, algorithm, worlds) in learners(cfg, tree).items():
             initial = student if start == "dagger" else w.grid_actor(seed)
             jobs[arm] = lambda i=initial, le=learner, al=algorithm, wo=worlds: train_curve(
-                i, train_env, le, al, wo, cfg.budget, seed, score, cfg.curve_points)  # fmt: skip
+                i, plumes, le, al, wo, cfg.budget, seed, score, cfg.curve_points)  # fmt: skip
         jobs["cem"] = lambda: cem(student, test, cfg.memory(), seed)
         for arm in cfg.arms:
             if arm in jobs and (train_env.n_robots > 1 or "central" not in arm):  # MAPPO: teams only
@@ -294,8 +321,8 @@ def learning_study(out: str | Path, tree: dict, log=print) -> dict:
     """Run (or resume) every task and seed into ``out``; writes ``summary.json``, ``report.md`` and the curves."""
     out, cfg = Path(out), tree["learning"]
     write_json(out / "config.json", {**{k: asdict(v) for k, v in tree.items()}, "numerics": numerics.record()})
-    for name in cfg.tasks:  # the teachers first, once per task (every unit of the task reads them)
-        world(out, name, cfg)
+    for name in cfg.tasks:  # the teachers and training plumes first, once per task (every unit of it reads them)
+        training_env(out, name, world(out, name, cfg).train, cfg)
     sections = tuple(tree.items())
     units = [(str(out), sections, name, s) for name in cfg.tasks for s in range(cfg.seeds)]
     done = run_units(run_unit, units, cfg.backend, cfg.address, label=lambda a: f"{a[2]}, seed {a[3]}", log=log)
@@ -312,9 +339,9 @@ def default_tree() -> dict:
 
 #: ``odor-marl study learning --quick``: one task, two seeds at toy sizes.
 QUICK = {"tasks": ["search_lateral_v0"], "seeds": 2, "teacher_trials": 6, "n_rules": 4, "budget": 600,
-         "paper_budget": 300, "ppo_worlds": 8, "es_worlds": 8, "ddpg_worlds": 4, "curve_points": 2,
-         "calibration_trials": 8, "cem_trials": 8, "cem_iterations": 1, "cem_population": 4, "cem_elite": 2,
-         "test_trials": 10, "dagger.iterations": 1, "dagger.trials": 4, "es.pairs": 2}  # fmt: skip
+         "paper_budget": 300, "ppo_worlds": 8, "es_worlds": 8, "ddpg_worlds": 4, "training_plumes": 16,
+         "curve_points": 2, "calibration_trials": 8, "cem_trials": 8, "cem_iterations": 1, "cem_population": 4,
+         "cem_elite": 2, "test_trials": 10, "dagger.iterations": 1, "dagger.trials": 4, "es.pairs": 2}  # fmt: skip
 
 
 def run_study(args: Namespace) -> str:
