@@ -151,6 +151,10 @@ class MCOTSK(nn.Module):
 
         self.fit_scaling(inputs)
         z = (np.asarray(inputs, np.float64) - self.input_mean.numpy()) / self.input_std.numpy()
+        distinct = len(np.unique(z, axis=0))
+        if self.config.n_rules > distinct:  # k-means would leave rules without data (and take minutes to say so)
+            raise ValueError(f"n_rules = {self.config.n_rules} is more than the {distinct} distinct inputs of the "
+                             "training data can place: fewer rules or more data")  # fmt: skip
         centres, _ = kmeans2(z, self.config.n_rules, minit="++", seed=seed)
         with torch.no_grad():
             self.centres.copy_(torch.as_tensor(centres, dtype=torch.float32))

@@ -18,8 +18,10 @@ on the instruction set it targets. What no environment variable reaches is the C
 
 The variables are read when each library loads, so ``pin()`` runs first thing when ``odor_marl`` is
 imported and at the start of the ``odor-marl`` command; a library imported before that keeps its native
-paths, and ``warn_if_unpinned`` says so. ``ODOR_MARL_NATIVE_NUMERICS=1`` keeps every library's own choice
-(faster on some machines; the numbers then depend on the CPU). This module imports nothing but the standard
+paths, and ``warn_if_unpinned`` says so. ``ODOR_MARL_NATIVE_NUMERICS=1`` (or true / yes / on, any case)
+keeps every library's own choice (faster on some machines; the numbers then depend on the CPU); unset, empty, 0,
+false, no or off pin; any other value is refused. ``record()`` says what really runs: a library loaded before
+the pin is named there and the run is not recorded as pinned. This module imports nothing but the standard
 library, so that it can run before numpy.
 """
 
@@ -52,9 +54,17 @@ def settings() -> dict[str, str]:
             "NPY_DISABLE_CPU_FEATURES": " ".join(_numpy_targets())}  # fmt: skip
 
 
+_NATIVE, _PINNED = ("1", "true", "yes", "on"), ("", "0", "false", "no", "off")
+
+
 def pinned() -> bool:
-    """Whether results are meant to be machine-independent (unless ``ODOR_MARL_NATIVE_NUMERICS=1``)."""
-    return os.environ.get(OPT_OUT, "0") != "1"
+    """Whether results are meant to be machine-independent: ``ODOR_MARL_NATIVE_NUMERICS`` unset or false (a
+    boolean word, see the module docstring); ValueError for a value that is neither."""
+    value = os.environ.get(OPT_OUT, "").strip().lower()
+    if value not in _NATIVE + _PINNED:
+        raise ValueError(f"{OPT_OUT} = {os.environ[OPT_OUT]!r} is neither true (1, true, yes, on: native code "
+                         "paths) nor false (0, false, no, off or unset: pinned)")  # fmt: skip
+    return value in _PINNED
 
 
 def pin() -> None:
@@ -92,8 +102,13 @@ def warn_if_unpinned() -> None:
 
 
 def record() -> dict[str, object]:
-    """For a run's resolved config (and its resume check): pinned or not, and the settings."""
-    return {"pinned": pinned(), "settings": settings() if pinned() else {}}
+    """For a run's resolved config (and its resume check): whether the run is pinned and the settings; a
+    library that runs its native paths although pinning was asked (imported first) is listed under
+    ``"native"``, and the run is then not ``"pinned"``, so its cache keys differ from a pinned run's."""
+    if not pinned():
+        return {"pinned": False, "settings": {}}
+    native = unpinned()
+    return {"pinned": not native, "settings": settings(), **({"native": native} if native else {})}
 
 
 __all__ = ["OPT_OUT", "record", "pin", "pinned", "settings", "unpinned", "warn_if_unpinned"]

@@ -290,3 +290,50 @@ def test_every_option_has_help_that_shows_its_default():
 
     walk(build_parser(), "odor-marl")
     assert not missing, missing
+
+
+def test_complex_actions_are_refused_not_truncated_to_their_real_part():
+    config = make_config("paper")
+    core = SearchCore(config, batch_size=1)
+    core.reset(seed=0)
+    with pytest.raises(ValueError, match="real numbers"):
+        core.step(np.full((1, 1, config.action_size), 0.5 + 1j))
+    env = parallel_env("paper")
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="robot_0 must be real numbers"):
+        env.step({"robot_0": np.full(config.action_size, 0.5 + 0j)})
+
+
+def test_the_core_says_to_reset_before_state_or_step():
+    config = make_config("paper")
+    core = SearchCore(config, batch_size=2)
+    with pytest.raises(RuntimeError, match=r"call reset\(seed\) before state\(\)"):
+        core.state()
+    with pytest.raises(RuntimeError, match=r"call reset\(seed\) before step\(\)"):
+        core.step(np.zeros((2, 1, config.action_size)))
+
+
+def test_a_cached_cell_missing_its_wind_spread_is_recomputed_not_reported():
+    from experiments.studies.cells import valid_cell
+
+    outcomes = [1, 0, 1, 1]
+    policy = {"outcomes": outcomes, "success_rate": 0.75, "success_ci": [0.3, 0.95], "odour_share": 0.2}
+    cell = {"config": {}, "trials": 4, "policies": {"a": policy}, "blind_ceiling": {"success": 0.25},
+            "wind_dir_std_deg": 12.5}  # fmt: skip
+    assert valid_cell(cell, ["a"], 4)
+    for spread in (None, float("nan"), -1.0, 400.0, "wide"):
+        assert not valid_cell({**cell, "wind_dir_std_deg": spread}, ["a"], 4), spread
+    assert not valid_cell({k: v for k, v in cell.items() if k != "wind_dir_std_deg"}, ["a"], 4)
+
+
+def test_more_rules_than_distinct_inputs_are_refused_at_once(tmp_path):
+    from mcofis.config import MCOTSKConfig
+    from mcofis.supervised import train_supervised
+
+    inputs = np.repeat(np.arange(5.0)[:, None] * [1.0, 2.0], 60, axis=0)  # 300 pairs, 5 distinct inputs
+    targets = np.zeros((300, 3))
+    with pytest.raises(ValueError, match="n_rules = 10000 is more than the 5 distinct inputs"):
+        train_supervised(inputs, targets, MCOTSKConfig(n_rules=10_000))
+    pairs = tmp_path / "pairs.npz"
+    np.savez(pairs, state=inputs.astype(np.float32), action=targets.astype(np.float32))
+    assert main(["bc", "--data", str(pairs), "--rules", "10000", "--out", str(tmp_path / "bc")]) == 2

@@ -78,3 +78,30 @@ def test_a_library_imported_before_odor_marl_is_named_in_a_warning():
 def test_resolved_configs_record_the_numerics():
     assert numerics.record() == {"pinned": True, "settings": numerics.settings()}
     assert numerics.unpinned() == []  # the suite imports odor_marl first (tests/conftest.py)
+
+
+@pytest.mark.parametrize("value, pinned", [("", True), ("0", True), ("false", True), ("No", True), ("OFF", True),
+                                           ("1", False), (" 1", False), ("true", False), ("Yes", False),
+                                           ("on", False)])  # fmt: skip
+def test_the_opt_out_reads_as_a_boolean(monkeypatch, value, pinned):
+    monkeypatch.setenv(numerics.OPT_OUT, value)
+    assert numerics.pinned() is pinned
+
+
+@pytest.mark.parametrize("value", ["1.0", "01", "maybe", "2"])
+def test_an_opt_out_that_is_no_boolean_is_refused_by_name(monkeypatch, value):
+    monkeypatch.setenv(numerics.OPT_OUT, value)
+    with pytest.raises(ValueError, match=f"{numerics.OPT_OUT} = '{value}' is neither true"):
+        numerics.pinned()
+
+
+def test_a_library_loaded_before_the_pin_is_recorded_and_the_run_not_called_pinned():
+    code = ("import json, torch, numpy, warnings; torch.ones(2).exp(); warnings.simplefilter('ignore'); "
+            "import odor_marl.numerics as n; print(json.dumps(n.record()))")  # fmt: skip
+    done = run(code)
+    assert done.returncode == 0, done.stderr[-2000:]
+    record = json.loads(done.stdout)
+    if "native" not in record:
+        pytest.skip("this CPU has no SIMD unit that torch or numpy uses: native and pinned paths coincide")
+    assert record["pinned"] is False and set(record["native"]) <= {"numpy", "torch"} and record["native"]
+    assert record["settings"] == numerics.settings()  # what was asked, beside what runs

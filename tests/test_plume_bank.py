@@ -249,7 +249,7 @@ def test_a_damaged_bank_is_refused_in_one_line(bank, tmp_path):
 def test_non_finite_puffs_are_refused_at_reset(bank, tmp_path):
     copy = _copy(bank, tmp_path)
     puffs = np.load(copy / "puffs.npy")
-    puffs[0, 2, 0, 0] = np.nan
+    puffs[0, 2, 3, 0] = np.nan  # a later snapshot: the whole realisation is checked when a world first replays it
     np.save(copy / "puffs.npy", puffs)
     replay = BankPlume(_model(copy), 2)
     replay.reset(seed=[0, 1])
@@ -257,6 +257,38 @@ def test_non_finite_puffs_are_refused_at_reset(bank, tmp_path):
         replay.reset(seed=[0, 2])
     with pytest.raises(ValueError, match="non-finite"):
         parallel_env(CONFIG, model=f"bank:{copy}").reset(seed=2)
+
+
+@pytest.mark.parametrize("array, where, value, problem", [
+    ("wind", (0, 1, 4, 3, 3), 1e300, "a wind above"),
+    ("puffs", (4, 1, 4, 0), 7.0, "a source index outside 0..0"),
+    ("puffs", (4, 1, 4, 0), 0.5, "a source index outside"),
+    ("puffs", (0, 1, 4, 0), -1e3, "a puff outside the arena"),
+    ("puffs", (3, 1, 4, 0), -1.0, "a negative puff r"),
+])  # fmt: skip
+def test_a_realisation_no_plume_could_hold_is_refused_when_first_replayed(bank, tmp_path, array, where, value,
+                                                                         problem):  # fmt: skip
+    copy = _copy(bank, tmp_path)
+    data = np.load(copy / f"{array}.npy")
+    data[where] = value
+    np.save(copy / f"{array}.npy", data)
+    replay = BankPlume(_model(copy), 1)
+    replay.reset(seed=0)  # realisation 0 is whole
+    with pytest.raises(ValueError, match=f"realisation 1 holds {problem}"):
+        replay.reset(seed=1)
+
+
+def test_a_second_writer_into_one_folder_is_refused_while_the_first_writes(tmp_path):
+    import fcntl
+
+    lock = tmp_path / ".bank.lock"
+    with open(lock, "a") as held:  # the first writer's lock, as write_bank takes it
+        fcntl.flock(held, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        with pytest.raises(ValueError, match="being written by another process"):
+            write_bank(tmp_path / "bank", CONFIG.plume, 1, 2, progress=False)
+    assert not (tmp_path / "bank").exists() and not (tmp_path / ".bank.partial").exists()
+    write_bank(tmp_path / "bank", CONFIG.plume, 1, 2, progress=False)  # the lock released: written, lock removed
+    assert (tmp_path / "bank" / "bank.json").is_file() and not lock.exists()
 
 
 def test_a_bank_too_large_is_refused_before_anything_is_written(tmp_path):

@@ -63,7 +63,8 @@ def evaluate_cell(config: SearchConfig, policies: dict[str, Controller], trials:
 def valid_cell(cell, policies: list[str], trials: int) -> bool:
     """Whether a cached cell is what ``evaluate_cell`` writes for these policies and trials: per policy
     ``trials`` outcomes of 0 or 1 whose mean is its success rate, a Wilson interval around it, an odour
-    share in [-1, 1]; a cell edited by hand or damaged is recomputed rather than reported."""
+    share in [-1, 1], a blind ceiling in [0, 1] and a wind-direction std in [0, 180] degrees; a cell edited by hand
+    or damaged is recomputed rather than reported."""
     try:
         if not isinstance(cell.get("config"), dict) or cell["trials"] != trials:
             return False
@@ -75,7 +76,8 @@ def valid_cell(cell, policies: list[str], trials: int) -> bool:
                 return False
             if not (0.0 <= lo <= rate <= hi <= 1.0) or not -1.0 <= float(p["odour_share"]) <= 1.0:
                 return False
-        return 0.0 <= float(cell["blind_ceiling"]["success"]) <= 1.0
+        spread = float(cell["wind_dir_std_deg"])  # deg: a std, finite and at most the 180 degrees of a circle
+        return 0.0 <= float(cell["blind_ceiling"]["success"]) <= 1.0 and 0.0 <= spread <= 180.0
     except (KeyError, TypeError, ValueError, AttributeError):
         return False
 

@@ -129,6 +129,8 @@ class OdorSearchEnv(ParallelEnv, EzPickle):
         for agent, action in actions.items():
             if not running[self._index[agent]]:
                 continue  # a finished robot's action is ignored
+            if np.iscomplexobj(action):
+                raise ValueError(f"action of {agent} must be real numbers, got complex {action}")
             a = np.asarray(action, dtype=float)
             if a.shape != (size,):
                 raise ValueError(f"action of {agent} must have shape ({size},), got {a.shape}")

@@ -20,12 +20,14 @@ Layout of a bank folder (W: the most live puffs of any snapshot, T + 1 snapshots
 
 from __future__ import annotations
 
+import contextlib
+import fcntl
 import json
 import os
 import shutil
 import stat
 import warnings
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -90,6 +92,35 @@ def write_bank(path: str | Path, config: PlumeConfig, realisations: int, n_inter
     job = {"format": FORMAT, "version": VERSION, "config": config.to_dict() | {"model": "filament"},
            "realisations": int(realisations), "n_intervals": int(n_intervals), "interval": float(interval),
            "first_seed": int(first_seed), "batch_size": int(batch_size)}  # fmt: skip
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with _writer_lock(path):
+        if path.exists():  # finished by another writer while this one waited for nothing: still refused
+            raise ValueError(f"{path} exists; remove it or choose another folder")
+        _write(path, config, job, progress)
+    return path
+
+
+@contextlib.contextmanager
+def _writer_lock(path: Path) -> Iterator[None]:
+    """Hold ``.NAME.lock`` beside ``path`` (an advisory ``flock``) while one writer works; a second writer into
+    the same folder is refused at once instead of mixing its realisations into the first's."""
+    lock = path.with_name(f".{path.name}.lock")
+    with open(lock, "a") as handle:
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            raise ValueError(f"{path} is being written by another process ({lock} is locked)") from None
+        try:
+            yield
+        finally:
+            lock.unlink(missing_ok=True)
+            fcntl.flock(handle, fcntl.LOCK_UN)
+
+
+def _write(path: Path, config: PlumeConfig, job: dict, progress: bool) -> None:
+    """``write_bank``'s work, under its lock."""
+    realisations, batch_size, first_seed = job["realisations"], job["batch_size"], job["first_seed"]
+    n_intervals, interval = job["n_intervals"], job["interval"]
     tmp = path.with_name(f".{path.name}.partial")
     if tmp.exists() and not (tmp / MARKER).is_file():
         raise ValueError(f"{tmp} exists and was not made by write_bank; move it away (it is never deleted)")
@@ -112,7 +143,6 @@ def write_bank(path: str | Path, config: PlumeConfig, realisations: int, n_inter
     for stale in [*tmp.glob("batch-*.npy"), tmp / "job.json", tmp / MARKER]:
         stale.unlink()
     tmp.rename(path)
-    return path
 
 
 def _regular(path: Path) -> bool:
@@ -265,7 +295,8 @@ class BankPlume(PuffQueries):
     """B worlds replaying a plume bank (``PlumeModel``); each world has its own realisation and frame.
 
     ``n_intervals`` steps of ``interval`` s (an episode's length, 0: unchecked) must fit in the bank.
-    Memory: the bank is memory-mapped; each step copies out the B current snapshots.
+    Memory: the bank is memory-mapped; each step copies out the B current snapshots. A realisation is checked
+    once, whole, when a world first replays it (``_check``).
     """
 
     def __init__(self, config: PlumeConfig, batch_size: int, n_intervals: int = 0,
@@ -285,6 +316,7 @@ class BankPlume(PuffQueries):
         self.wind = WindField(config)
         self.realisation = np.zeros(self.batch_size, dtype=np.int64)  # (B,) realisation each world replays
         self.frame = np.zeros(self.batch_size, dtype=np.int64)  # (B,) its snapshot (steps since its reset)
+        self._checked = np.zeros(self.bank.realisations, dtype=bool)  # (M,) realisations found finite
         self._started = self._warned = False
 
     def __getstate__(self) -> dict:
@@ -294,6 +326,7 @@ class BankPlume(PuffQueries):
     def __setstate__(self, state: dict) -> None:
         vars(self).update(state)
         self.bank = Bank(bank_folder(self.config.model))
+        self._checked = np.zeros(self.bank.realisations, dtype=bool)  # the folder may hold other data now
 
     @property
     def time(self) -> np.ndarray:
@@ -322,6 +355,7 @@ class BankPlume(PuffQueries):
                           f"replays the plume of seed {lo + (s - lo) % self.bank.realisations}, not its own "
                           "(a bank written with --first-seed at the config's seed_offset holds its own)",
                           stacklevel=2)  # fmt: skip
+        self._check(self.realisation[rows])
         self.frame[rows] = 0
         self._started = True
         self._load()
@@ -337,6 +371,31 @@ class BankPlume(PuffQueries):
         self.frame += k
         self._load()
 
+    def _check(self, realisations: np.ndarray) -> None:
+        """Refuse a realisation that no plume of this config could hold, checked whole (every snapshot) the first
+        time a world replays it, so the steps copy without checking: non-finite states, a wind faster than ten
+        times the config's ``max_wind_speed``, a live puff outside the arena, a negative r^2, or a source index
+        that is not one of the config's sources."""
+        cfg = self.config
+        wind_limit = 10.0 * max(cfg.max_wind_speed, 1.0)
+        for r in np.unique(realisations[~self._checked[realisations]]):
+            puffs, wind = self.bank.puffs[:, r], self.bank.wind[:, r]  # (5, T + 1, W), (2, T + 1, n_x + 2, n_y + 2)
+            live = np.arange(puffs.shape[2]) < self.bank.n_live[r][:, None]  # (T + 1, W)
+            x, y, _, r_sq, source = (field[live] for field in puffs)
+            problems = {
+                "non-finite states": not (np.isfinite(puffs[: _R_SQ + 1]).all() and np.isfinite(wind).all()),
+                f"a wind above {wind_limit:.3g} m/s": bool(np.abs(wind).max(initial=0.0) > wind_limit),
+                "a puff outside the arena": bool(((x < cfg.x_min) | (x > cfg.x_max) | (y < cfg.y_min)
+                                                  | (y > cfg.y_max)).any()),
+                "a negative puff r^2": bool((r_sq < 0).any()),
+                f"a source index outside 0..{cfg.n_sources - 1}": bool(((source != np.round(source)) | (source < 0)
+                                                                        | (source >= cfg.n_sources)).any()),
+            }  # fmt: skip
+            for problem, found in problems.items():
+                if found:
+                    raise ValueError(f"plume bank {self.bank.path} is damaged: realisation {int(r)} holds {problem}")
+            self._checked[r] = True
+
     def _load(self) -> None:
         """Copy the current snapshot of every world out of the bank (one gather per array)."""
         r, f = self.realisation, self.frame
@@ -345,7 +404,3 @@ class BankPlume(PuffQueries):
         self.puffs.x, self.puffs.y, self.puffs.z, self.puffs.r_sq, self.puffs.source = self.puffs.data
         self.puffs.n_live = n_live
         self.wind.grid = self.bank.wind[:, r, f]
-        finite = np.isfinite(self.puffs.data[: _R_SQ + 1]).all((0, 2)) & np.isfinite(self.wind.grid).all((0, 2, 3))
-        if not finite.all():  # (B,) worlds whose snapshot is whole
-            raise ValueError(f"plume bank {self.bank.path} is damaged: realisation {int(r[~finite][0])} holds "
-                             "non-finite states")  # fmt: skip

@@ -164,6 +164,10 @@ class SearchCore:
         """(B, N) robots still running."""
         return self.status == RUNNING
 
+    def _require_reset(self, what: str) -> None:
+        if "status" not in vars(self):  # the robots' arrays are made by the first reset
+            raise RuntimeError(f"call reset(seed) before {what}()")
+
     # ------------------------------------------------------------------------------------------ step
     def step(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Apply actions (B, N, A); return observations (B, N, D), rewards, terminated, truncated (B, N).
@@ -171,7 +175,10 @@ class SearchCore:
         Actions of finished robots are ignored; their reward is 0 and their flags are False.
         """
         cfg = self.config
+        self._require_reset("step")
         act = self.active
+        if np.iscomplexobj(actions):
+            raise ValueError("actions must be real numbers (complex given)")
         actions = np.asarray(actions, dtype=float)
         if actions.shape != (self.batch_size, self.n_robots, cfg.action_size):
             raise ValueError(f"actions must have shape {(self.batch_size, self.n_robots, cfg.action_size)}, "
@@ -313,6 +320,7 @@ class SearchCore:
     def state(self) -> np.ndarray:
         """(B, S) float32 global state: per robot (x, y, cos, sin, reading, running), per source found,
         and the elapsed fraction of the step limit."""
+        self._require_reset("state")
         per_robot = np.stack(
             [self.pos[..., 0], self.pos[..., 1], np.cos(self.heading), np.sin(self.heading),
              np.minimum(self.reading, self.config.reading_max), self.active.astype(float)], axis=-1,
