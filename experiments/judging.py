@@ -24,6 +24,7 @@ from experiments.cache import cached_json
 from odor_marl.evaluation.controller import Controller, OdourBlind
 from odor_marl.evaluation.monte_carlo import mcnemar, record_batches
 from odor_marl.seeds import BENCHMARK_FIRST
+from odor_marl.world.actions import LEVY_BOUNDS
 from odor_marl.world.config import SearchConfig
 from odor_marl.world.observations import odour_columns
 
@@ -59,9 +60,20 @@ def blind_policies(chosen: dict) -> dict[str, Controller]:
 
 
 def cached_blind_search(path: str | Path, config: SearchConfig, trials: int = 200) -> dict:
-    """``search_blind`` on ``config``, kept in the JSON file ``path`` for this config and trial count."""
+    """``search_blind`` on ``config``, kept in the JSON file ``path`` for this config and trial count (searched
+    again when the file holds no ``valid_blind_search``)."""
     return cached_json(Path(path), {"config": config.to_dict(), "trials": trials}, "chosen",
-                       lambda: search_blind(config, trials))
+                       lambda: search_blind(config, trials), valid_blind_search)
+
+
+def valid_blind_search(chosen: dict) -> bool:
+    """Whether ``chosen`` is what ``search_blind`` writes: a Levy (mu, alpha, beta) inside ``LEVY_BOUNDS``, a
+    direct (turn in [-pi, pi] rad, step in (0, 1] m), each with a calibration success in [0, 1]."""
+    levy, direct = (np.asarray(chosen[name]["params"], dtype=float) for name in ("blind levy", "blind direct"))
+    lo, hi = np.array(LEVY_BOUNDS, dtype=float).T
+    rates = [float(chosen[name]["calibration_success"]) for name in ("blind levy", "blind direct")]
+    return (levy.shape == (3,) and bool(((lo <= levy) & (levy <= hi)).all()) and direct.shape == (2,)
+            and abs(direct[0]) <= np.pi and 0.0 < direct[1] <= 1.0 and all(0.0 <= r <= 1.0 for r in rates))
 
 
 def odour_share(success: np.ndarray, masked_success: np.ndarray) -> dict:

@@ -1,10 +1,12 @@
-"""Atomic file writes: results appear whole or not at all, even if a run is killed mid-write."""
+"""Atomic file writes (results appear whole or not at all, even if a run is killed mid-write) and the one bounded
+reader of the JSON files the project reads back."""
 
 from __future__ import annotations
 
 import errno
 import json
 import shutil
+import stat
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -32,6 +34,23 @@ def write_json(path: str | Path, data: Any) -> Path:
     with atomic_path(path) as tmp:
         tmp.write_text(json.dumps(data, indent=2))
     return Path(path)
+
+
+#: The largest JSON file read back (bytes): a unit of 20 policies x 5,000 trials is a few MB.
+MAX_JSON_BYTES = 1 << 28
+
+
+def read_json(path: str | Path, max_bytes: int = MAX_JSON_BYTES) -> Any | None:
+    """The JSON in ``path``, or None when it is missing, not a regular file (a FIFO, a device, a folder), larger
+    than ``max_bytes`` or not JSON: a cache reads None as "recompute", a data reader refuses it by name."""
+    path = Path(path)
+    try:
+        info = path.stat()
+        if not stat.S_ISREG(info.st_mode) or info.st_size > max_bytes:
+            return None
+        return json.loads(path.read_text())
+    except (OSError, ValueError):  # unreadable, not UTF-8, not JSON
+        return None
 
 
 def save_tensors(path: str | Path, kind: str, version: int, payload: dict) -> Path:

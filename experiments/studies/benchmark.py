@@ -189,7 +189,25 @@ def run_task(out: str, cfg: BenchmarkConfig, name: str) -> dict:
     settings = json.loads(json.dumps({"benchmark": {**asdict(cfg), "tasks": None, "backend": None, "address": None},
                                       "task": name, "test_env": config.to_dict(), "detection": detection.world,
                                       "teacher": FuzzyLevyTaxis().to_dict()}))  # fmt: skip
-    return cached_unit(folder, settings, lambda: evaluate_task(spec, config, cfg, detection, folder / f"{name}.png"))
+    return cached_unit(folder, settings, lambda: evaluate_task(spec, config, cfg, detection, folder / f"{name}.png"),
+                       lambda unit: valid_unit(unit, name, cfg.test_trials))
+
+
+def valid_unit(unit: dict, name: str, trials: int) -> bool:
+    """Whether a cached task unit is what ``evaluate_task`` writes for task ``name`` and ``trials`` test trials: this
+    task's name, per policy ``trials`` outcomes of 0 or 1 whose mean is its success, rates in [0, 1], a blind
+    ceiling in [0, 1] and a best odour-using policy among the policies; anything else (a unit edited by hand,
+    another task's copied over it) is computed again."""
+    if unit["task"] != name or unit["best_odour"]["policy"] not in ODOUR:
+        return False
+    for policy in POLICIES:
+        row = unit["policies"][policy]
+        wins = np.asarray(row["outcomes"], dtype=float)
+        if wins.shape != (trials,) or not np.isin(wins, (0.0, 1.0)).all() or float(row["success"]) != wins.mean():
+            return False
+        if not 0.0 <= float(row["any_source"]) <= 1.0:
+            return False
+    return 0.0 <= float(unit["blind_ceiling"]["success"]) <= 1.0
 
 
 def benchmark(out: str | Path, cfg: BenchmarkConfig, log=print) -> dict:

@@ -19,6 +19,7 @@ from __future__ import annotations
 import hashlib
 import json
 import math
+import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -56,6 +57,14 @@ class DetectionMap:
         p = np.asarray(self.p_hit, dtype=float)
         if p.ndim != 3 or p.shape[0] != len(self.thresholds) or not np.isfinite(p).all():
             raise ValueError(f"p_hit must be finite, (n_thresholds={len(self.thresholds)}, nx, ny); got {p.shape}")
+        low, high = p.min(initial=np.inf), p.max(initial=0.0)
+        if low < 0.0 or high > 1.0 or high == 0.0:
+            raise ValueError(f"p_hit must be probabilities in [0, 1] with a hit somewhere; got {low:g}..{high:g}")
+        thresholds = np.asarray(self.thresholds, dtype=float)
+        if not (np.isfinite(thresholds).all() and (thresholds >= 0).all() and (np.diff(thresholds) > 0).all()):
+            raise ValueError(f"thresholds must be finite, >= 0 and rising; got {self.thresholds}")
+        if not (math.isfinite(self.cell) and self.cell > 0 and math.isfinite(self.x0) and math.isfinite(self.y0)):
+            raise ValueError(f"cell = {self.cell} m must be > 0 and the origin ({self.x0}, {self.y0}) m finite")
         object.__setattr__(self, "p_hit", np.clip(p, EPS, 1.0 - EPS))
         object.__setattr__(self, "thresholds", tuple(float(t) for t in self.thresholds))
 
@@ -88,6 +97,16 @@ class DetectionMap:
 
     @classmethod
     def load(cls, path: str | Path) -> DetectionMap:
+        """The map in ``path``; ``ValueError`` naming the file for anything else (its arrays' headers are checked
+        against the bytes the file holds before any array is read)."""
+        try:
+            _check_headers(Path(path))
+            return cls._load(path)
+        except (OSError, KeyError, ValueError, TypeError, zipfile.BadZipFile) as err:
+            raise ValueError(f"{path} is no usable detection map: {err}") from None
+
+    @classmethod
+    def _load(cls, path: str | Path) -> DetectionMap:
         with np.load(path, allow_pickle=False) as f:
             if int(f["format"]) != FORMAT:
                 raise ValueError(f"{path}: detection map format {int(f['format'])}, expected {FORMAT}")
@@ -95,13 +114,46 @@ class DetectionMap:
             return cls(f["p_hit"], tuple(f["thresholds"].tolist()), cell, x0, y0, int(f["samples"]), str(f["world"]))
 
     def check_world(self, config: SearchConfig) -> DetectionMap:
-        """Self, or ``ValueError`` if it was measured in another world than ``config``'s."""
+        """Self, or ``ValueError`` if it was measured in another world than ``config``'s, or its grid is not the one
+        ``estimate_detection_map`` lays over that world at its cell (origin, shape: a table shifted, transposed
+        or cut is refused)."""
         if self.world != world_key(config):
             ours, theirs = json.loads(world_key(config)), json.loads(self.world or "{}")
             diff = sorted(k for k in ours.keys() | theirs.keys() if ours.get(k) != theirs.get(k))
             raise ValueError(f"this detection map was measured in another world (fields {diff} differ); "
                              "measure it again (python scripts/detection_maps.py)")  # fmt: skip
+        lo, hi = grid_bins(config, self.cell)
+        origin, shape = tuple(lo * self.cell), (len(self.thresholds), *(hi - lo + 1))
+        if not np.allclose((self.x0, self.y0), origin, rtol=0, atol=1e-9 * self.cell) or self.p_hit.shape != shape:
+            raise ValueError(f"this detection map's grid (origin ({self.x0:g}, {self.y0:g}) m, p_hit "
+                             f"{self.p_hit.shape}) is not the {self.cell:g} m grid of its world (origin "
+                             f"({origin[0]:g}, {origin[1]:g}) m, {shape}); measure it again")  # fmt: skip
         return self
+
+
+def grid_bins(config: SearchConfig, cell: float) -> tuple[np.ndarray, np.ndarray]:
+    """The bin range (lo, hi) (2,) int of a map over ``config``'s world: the offsets from the area's edges to each
+    source, in cells of ``cell`` m."""
+    p = config.plume
+    srcs = np.array(p.sources, dtype=float)
+    lo = np.floor((np.array([p.x_min, p.y_min]) - srcs.max(0)) / cell).astype(int)
+    hi = np.ceil((np.array([p.x_max, p.y_max]) - srcs.min(0)) / cell).astype(int)
+    return lo, hi
+
+
+def _check_headers(path: Path) -> None:
+    """Refuse a ``.npz`` whose array headers claim more bytes than its members hold (a damaged header would
+    otherwise make numpy allocate them), or that is not a regular file."""
+    if not path.is_file():
+        raise ValueError("not a regular file")
+    with zipfile.ZipFile(path) as archive:
+        for info in archive.infolist():
+            with archive.open(info) as member:
+                major, _ = np.lib.format.read_magic(member)
+                read = np.lib.format.read_array_header_1_0 if major == 1 else np.lib.format.read_array_header_2_0
+                shape, _, dtype = read(member)
+                if math.prod(shape) * dtype.itemsize > info.file_size:
+                    raise ValueError(f"{info.filename} claims {shape} {dtype}, more than its {info.file_size} bytes")
 
 
 def stored_path(config: SearchConfig) -> Path:
@@ -140,8 +192,7 @@ def estimate_detection_map(config: SearchConfig, thresholds: tuple[float, ...], 
     steps = config.max_steps if steps is None else steps
     p = config.plume
     srcs = np.array(p.sources, dtype=float)
-    lo = np.floor((np.array([p.x_min, p.y_min]) - srcs.max(0)) / cell).astype(int)  # bin range over every source
-    hi = np.ceil((np.array([p.x_max, p.y_max]) - srcs.min(0)) / cell).astype(int)
+    lo, hi = grid_bins(config, cell)
     ii, jj = np.meshgrid(np.arange(lo[0], hi[0] + 1), np.arange(lo[1], hi[1] + 1), indexing="ij")
     offsets = np.stack([ii.ravel(), jj.ravel()], -1) * cell  # (G, 2)
     points, owner, where = [], [], []
