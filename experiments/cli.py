@@ -145,6 +145,8 @@ def _study_parsers(sub) -> None:
     q.add_argument("--runs-per-process", type=int, default=RUNS_PER_PROCESS,
                    help="training runs stacked in one process, two per seed; 1: each alone, the lone learner's "
                         "numbers (default: %(default)s)")  # fmt: skip
+    q.add_argument("--overwrite", action="store_true",
+                   help="run into a folder made with other settings, replacing the results they change")  # fmt: skip
     _config_options(q, None, "setting of the reproduction (env fields apply to both envs; ddpg.*, train.*, "
                     "model.*, supervised.*, reproduce.*)")  # fmt: skip
     q.set_defaults(func="reproduce_command")
@@ -162,6 +164,8 @@ def _study_parsers(sub) -> None:
             p.add_argument("--address", default=None, help="a Ray cluster's address (default: ray.init() here)")
         for flag, text in study.options:
             p.add_argument(flag, default=None, metavar="DIR", help=text)
+        p.add_argument("--overwrite", action="store_true", help="run into a folder made with other settings, "
+                       "replacing the results they change")  # fmt: skip
         _config_options(p, None, study.settings)
         p.set_defaults(func="study_command", study=name)
 

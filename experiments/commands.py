@@ -198,8 +198,11 @@ def train_command(args: argparse.Namespace) -> int:
 
 def reproduce_command(args: argparse.Namespace) -> int:
     from experiments.paper.reproduce import reproduce
+    from experiments.settings import to_dict
+    from experiments.study import claim_folder
 
     tree = learning_settings.reproduce_tree(args)
+    claim_folder(args.out, to_dict(tree), args.overwrite)
     t0 = time.perf_counter()
     report = reproduce(args.out, args.seeds, tree, backend=args.backend, address=args.address,
                        runs_per_process=args.runs_per_process)  # fmt: skip

@@ -69,5 +69,39 @@ def study_tree(args: Namespace, tree: dict, quick: dict | None = None) -> tuple[
     quick_run = getattr(args, "quick", False)
     overrides = (quick if quick_run and quick else {}) | {k: v for k, v in shorthands.items() if v is not None}
     default = STUDIES[args.study].out
-    return settings.apply(tree, overrides | settings.parse_set(args.set)), args.out or (
-        f"{default}_quick" if quick_run else default)  # fmt: skip
+    tree = settings.apply(tree, overrides | settings.parse_set(args.set))
+    out = args.out or (f"{default}_quick" if quick_run else default)
+    claim_folder(out, settings.to_dict(tree), getattr(args, "overwrite", False))
+    return tree, out
+
+
+#: Settings that only add units to a study's folder (more seeds, tasks or arms) or say where they run: a folder
+#: made with others resumes and grows.
+EXTENDS = ("seeds", "tasks", "arms", "backend", "address")
+
+
+def claim_folder(out: str, sections: dict, overwrite: bool) -> None:
+    """Refuse ``out`` when its ``config.json`` was written with other settings than ``sections`` (plain data by
+    section, ``EXTENDS`` aside), unless ``overwrite``: a study's caches would replace its results without a word.
+    The same settings resume there; a folder without a readable config is free."""
+    import json
+    from pathlib import Path
+
+    from odor_marl.io import read_json
+
+    saved = read_json(Path(out) / "config.json")
+    if overwrite or not isinstance(saved, dict):
+        return
+    ours = json.loads(json.dumps(sections))
+    differ = [f"{name}.{key}" for name, section in ours.items() if isinstance(saved.get(name), dict)
+              for key, value in section.items()
+              if key not in EXTENDS and saved[name].get(key, value) != value]  # fmt: skip
+    if differ:
+        shown = ", ".join(f"{k} = {_at(saved, k)!r} there" for k in differ[:3]) + (", ..." if len(differ) > 3 else "")
+        raise ValueError(f"{out} holds results of other settings ({shown}); the same settings resume there: choose "
+                         "another --out, or add --overwrite to replace them")
+
+
+def _at(saved: dict, dotted: str):
+    section, key = dotted.split(".", 1)
+    return saved[section][key]

@@ -50,6 +50,27 @@ def check_choice(field: str, value: str, choices: Sequence[str]) -> str:
     return value
 
 
+def check_names(field: str, value: Sequence[str], choices: Sequence[str] | None = None) -> tuple[str, ...]:
+    """``value`` as a tuple if it is a non-empty list of names (each one of ``choices`` when given), else raise
+    ``ValueError`` naming ``field`` (a number, a string, null, a nested list and an empty list are refused)."""
+    if isinstance(value, str) or not isinstance(value, Sequence) or not value:
+        listed = f" of {list(choices)}" if choices is not None else ""
+        raise ValueError(f"{field} = {value!r} must be a non-empty list of names{listed}")
+    for name in value:
+        if not isinstance(name, str):
+            raise ValueError(f"{field} = {list(value)!r} must list names, not {name!r}")
+        if choices is not None:
+            check_choice(field, name, choices)
+    return tuple(value)
+
+
+def check_text(field: str, value: str) -> str:
+    """``value`` if it is a non-empty string (a folder, a name), else raise ``ValueError`` naming ``field``."""
+    if not isinstance(value, str) or not value.strip():
+        raise ValueError(f"{field} = {value!r} must be a non-empty string")
+    return value
+
+
 def check_bool(field: str, value: bool) -> bool:
     """Return ``value`` if it is a bool, else raise ``ValueError`` (a string "false" is not false)."""
     if not isinstance(value, bool):

@@ -173,6 +173,10 @@ def test_benchmark_at_toy_size_writes_its_outputs_and_resumes(tmp_path, monkeypa
 
 def test_benchmark_command_refuses_bad_settings_in_one_line(capsys):
     assert main(["benchmark", "--quick", "--set", "tasks=[nowhere]"]) == 2
-    assert "unknown task 'nowhere'" in capsys.readouterr().err
+    assert "tasks = 'nowhere' is not one of" in capsys.readouterr().err
+    for tasks in ("5", "null", "[[search_lateral_v0]]", "[]"):  # each one line naming the field, no traceback
+        assert main(["benchmark", "--quick", "--set", f"tasks={tasks}"]) == 2, tasks
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and "error: tasks = " in err, err
     assert main(["benchmark", "--set", "test_trials=0"]) == 2
     assert "test_trials" in capsys.readouterr().err

@@ -154,3 +154,24 @@ def test_a_detection_map_whose_header_claims_more_than_the_file_holds_is_refused
     path.write_bytes(data.replace(old + b" " * (len(new) - len(old)), new))
     with pytest.raises(ValueError, match="claims"):
         load()
+
+
+def test_a_results_folder_made_with_other_settings_is_refused_without_overwrite(tmp_path, capsys):
+    from experiments.cli import main
+    from experiments.study import claim_folder
+
+    write_json(tmp_path / "config.json", {"learning": {"budget": 10, "seeds": 2, "tasks": ["a"]}, "numerics": {}})
+    claim_folder(str(tmp_path), {"learning": {"budget": 10, "seeds": 5, "tasks": ["a", "b"]}}, False)  # grows
+    with pytest.raises(ValueError, match=r"learning.budget = 10 there\); the same settings resume"):
+        claim_folder(str(tmp_path), {"learning": {"budget": 20, "seeds": 2, "tasks": ["a"]}}, False)
+    claim_folder(str(tmp_path), {"learning": {"budget": 20}}, True)  # --overwrite
+    claim_folder(str(tmp_path / "fresh"), {"learning": {"budget": 20}}, False)  # no results there yet
+
+    reproduction = tmp_path / "reproduce"
+    write_json(reproduction / "config.json", {"train": {"episodes": 2}})  # a finished --episodes 2 run
+    assert main(["reproduce", "--out", str(reproduction), "--episodes", "3"]) == 2
+    assert "train.episodes = 2 there" in capsys.readouterr().err
+    bench = tmp_path / "benchmark"
+    write_json(bench / "config.json", {"benchmark": {"test_trials": 7}})
+    assert main(["benchmark", "--quick", "--out", str(bench)]) == 2
+    assert "benchmark.test_trials = 7 there" in capsys.readouterr().err

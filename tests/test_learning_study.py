@@ -79,3 +79,16 @@ def test_the_training_plumes_are_the_live_plumes_of_the_training_seeds_cycled(tm
     action = np.full((4, 1, env.action_size), 0.3)
     for _ in range(3):
         assert all(np.array_equal(a, b) for a, b in zip(replay.step(action), live.step(action), strict=True))
+
+
+@pytest.mark.parametrize("study", ["memory", "learning"])
+@pytest.mark.parametrize("setting", ["tasks=5", "tasks=null", "tasks=[]", "tasks=[[search_lateral_v0]]",
+                                     "benchmark=null", "benchmark=5", "benchmark=[1]"])  # fmt: skip
+def test_a_study_refuses_settings_of_the_wrong_shape_before_any_work(tmp_path, capsys, study, setting):
+    from experiments.cli import main
+
+    section = "" if study == "memory" else "learning."
+    assert main(["study", study, "--out", str(tmp_path / "out"), "--set", section + setting]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and f"error: {setting.split('=')[0]} = " in err, err
+    assert not (tmp_path / "out").exists()

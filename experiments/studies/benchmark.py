@@ -49,7 +49,7 @@ from experiments.judging import (
 from experiments.studies.benchmark_report import task_picture, write_report
 from experiments.study import study_tree
 from odor_marl import numerics
-from odor_marl.checks import check_choice, check_int, check_number, coerce_numbers
+from odor_marl.checks import check_choice, check_int, check_names, check_number, coerce_numbers
 from odor_marl.evaluation.controller import Controller
 from odor_marl.evaluation.monte_carlo import Trials, evaluate, record_batches, wilson_interval
 from odor_marl.io import write_json
@@ -86,11 +86,7 @@ class BenchmarkConfig:
 
     def __post_init__(self) -> None:
         coerce_numbers(self)
-        object.__setattr__(self, "tasks", tuple(self.tasks))
-        if not self.tasks:
-            raise ValueError(f"tasks must name at least one of {sorted(TASKS)}")
-        for name in self.tasks:
-            task(name)
+        object.__setattr__(self, "tasks", check_names("tasks", self.tasks, sorted(TASKS)))
         check_int("calibration_trials", self.calibration_trials, 1, VALIDATION_FIRST - BENCHMARK_FIRST)
         check_int("test_trials", self.test_trials, 1, CALIBRATION_FIRST)
         check_int("levy_steps", self.levy_steps, 2, 50)

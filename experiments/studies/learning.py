@@ -68,7 +68,7 @@ from mcofis.model import MCOTSK
 from mcofis.supervised import train_supervised
 from mcofis.trainer import Trainer
 from odor_marl import numerics
-from odor_marl.checks import check_choice, check_int, coerce_numbers
+from odor_marl.checks import check_choice, check_int, check_names, check_text, coerce_numbers
 from odor_marl.evaluation.controller import Controller
 from odor_marl.evaluation.datasets import collect_pairs
 from odor_marl.evaluation.monte_carlo import evaluate
@@ -118,12 +118,9 @@ class LearningConfig:
 
     def __post_init__(self) -> None:
         coerce_numbers(self)
-        object.__setattr__(self, "tasks", tuple(self.tasks))
-        object.__setattr__(self, "arms", tuple(self.arms))
-        for name in self.tasks:
-            check_choice("tasks", name, SUITE + (PAPER_WORLD,))
-        for arm in self.arms:
-            check_choice("arms", arm, ARMS)
+        object.__setattr__(self, "tasks", check_names("tasks", self.tasks, SUITE + (PAPER_WORLD,)))
+        object.__setattr__(self, "arms", check_names("arms", self.arms, ARMS))
+        check_text("benchmark", self.benchmark)
         check_int("seeds", self.seeds, 1, 100)
         for name in ("teacher_trials", "n_rules", "ppo_worlds", "es_worlds", "ddpg_worlds", "curve_points",
                      "calibration_trials", "cem_trials", "cem_population", "cem_elite"):  # fmt: skip
@@ -139,7 +136,7 @@ class LearningConfig:
 
     def memory(self) -> MemoryConfig:
         """The memory study's settings this study shares (teacher tuning, the CEM, the paper-budget DDPG arm)."""
-        return MemoryConfig(tasks=(), seeds=self.seeds, teacher_trials=self.teacher_trials,
+        return MemoryConfig(tasks=SUITE, seeds=self.seeds, teacher_trials=self.teacher_trials,
                             n_rules=self.n_rules, calibration_trials=self.calibration_trials,
                             cem_trials=self.cem_trials, cem_iterations=self.cem_iterations,
                             cem_population=self.cem_population, cem_elite=self.cem_elite,

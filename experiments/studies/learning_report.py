@@ -68,7 +68,8 @@ def summarise_task(units: list[dict], bench: dict | None) -> dict:
 
 
 def summarise_learning(per_task: dict[str, list[dict]], cfg) -> dict:
-    tasks = {name: summarise_task(units, benchmark_unit(cfg.benchmark, name)) for name, units in per_task.items()}
+    tasks = {name: summarise_task(units, benchmark_unit(cfg.benchmark, name, cfg.test_trials))
+             for name, units in per_task.items()}  # fmt: skip
     met = [name for name, t in tasks.items() if any(v["met"] for v in t["verdicts"].values())]
     return json.loads(json.dumps({"tasks": tasks, "worlds_meeting_target": met}, default=float))
 

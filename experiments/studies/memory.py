@@ -45,7 +45,7 @@ from mcofis.model import MCOTSK
 from mcofis.supervised import train_supervised
 from mcofis.trainer import Trainer
 from odor_marl import numerics
-from odor_marl.checks import check_choice, check_int, coerce_numbers
+from odor_marl.checks import check_choice, check_int, check_names, check_text, coerce_numbers
 from odor_marl.evaluation.datasets import collect_pairs
 from odor_marl.evaluation.monte_carlo import evaluate, record_batches
 from odor_marl.io import write_json
@@ -96,7 +96,8 @@ class MemoryConfig:
 
     def __post_init__(self) -> None:
         coerce_numbers(self)
-        object.__setattr__(self, "tasks", tuple(self.tasks))
+        object.__setattr__(self, "tasks", check_names("tasks", self.tasks, tuple(TASKS)))
+        check_text("benchmark", self.benchmark)
         for name in self.tasks:
             if task(name).reference:
                 raise ValueError(f"tasks: {name!r} is the reference task; memory actors train on {list(SUITE)}")

@@ -19,17 +19,22 @@ import numpy as np
 
 from experiments.judging import masked
 from experiments.paper.report import over_seeds, paired_over_seeds
+from experiments.studies.benchmark import valid_unit
 from odor_marl.evaluation.monte_carlo import mcnemar
-from odor_marl.io import atomic_path, write_json
+from odor_marl.io import atomic_path, read_json, write_json
 
 SUPERVISED_RL = ("bc + ddpg", "bc + ddpg (warm-up)")
 TARGET = {"ceiling": 0.30, "odour": 0.30, "infotaxis": -0.05}
 
 
-def benchmark_unit(folder: str, name: str) -> dict | None:
-    """Task ``name``'s unit of the ``odor-marl benchmark`` run in ``folder``, or None."""
-    path = Path(folder) / "tasks" / name / "unit.json"
-    return json.loads(path.read_text()) if path.exists() else None
+def benchmark_unit(folder: str, name: str, trials: int) -> dict | None:
+    """Task ``name``'s unit of the ``odor-marl benchmark`` run in ``folder`` on ``trials`` test trials (the study's
+    own, so every comparison is on the same trials), or None: no run there, or one of other trials or damaged."""
+    unit = read_json(Path(folder) / "tasks" / name / "unit.json")
+    try:
+        return unit if valid_unit(unit, name, trials) else None
+    except (KeyError, TypeError, ValueError, AttributeError, IndexError):
+        return None
 
 
 def judge_arms(units: list[dict], bench: dict | None, clone: str = "bc") -> tuple[dict, float | None, dict]:
@@ -81,7 +86,8 @@ def summarise_task(units: list[dict], bench: dict | None) -> dict:
 
 
 def summarise_memory(per_task: dict[str, list[dict]], cfg) -> dict:
-    tasks = {name: summarise_task(units, benchmark_unit(cfg.benchmark, name)) for name, units in per_task.items()}
+    tasks = {name: summarise_task(units, benchmark_unit(cfg.benchmark, name, cfg.test_trials))
+             for name, units in per_task.items()}  # fmt: skip
     met = [name for name, t in tasks.items() if any(v["met"] for v in t["verdicts"].values())]
     return json.loads(json.dumps({"tasks": tasks, "tasks_meeting_target": met}, default=float))
 
@@ -115,7 +121,8 @@ def markdown(summary: dict, cfg) -> str:
                   f"{te['threshold']:g} ({100 * te['calibration_success']:.1f} % on the calibration trials). Blind "
                   f"ceiling {100 * t['blind_ceiling']:.1f} %; {t['infotaxis']['policy']} "
                   f"{100 * t['infotaxis']['success']:.1f} %." if t["blind_ceiling"] is not None else
-                  "No benchmark results found: no blind ceiling or infotaxis to compare with.", "",
+                  f"No benchmark results of these {cfg.test_trials} test trials in `{cfg.benchmark}`: no blind ceiling "
+                  "or infotaxis to compare with.", "",
                   "| arm | success (%) | masked (%) | odour share (points; McNemar p) | vs blind ceiling | vs teacher "
                   "| vs clone | vs infotaxis |", "|---|---|---|---|---|---|---|---|"]  # fmt: skip
         for arm, r in t["rows"].items():

@@ -22,10 +22,8 @@ from __future__ import annotations
 
 import contextlib
 import fcntl
-import json
 import os
 import shutil
-import stat
 import warnings
 from collections.abc import Iterator, Sequence
 from pathlib import Path
@@ -34,7 +32,7 @@ import numpy as np
 from tqdm.auto import tqdm
 
 from odor_marl.checks import check_int, check_number
-from odor_marl.io import write_json
+from odor_marl.io import read_json, write_json
 from odor_marl.plume.config import PlumeConfig, bank_folder, steps
 from odor_marl.plume.filament import MAX_SEED, FilamentPlume, PuffQueries, world_seeds
 from odor_marl.plume.puffs import PuffSet
@@ -124,7 +122,7 @@ def _write(path: Path, config: PlumeConfig, job: dict, progress: bool) -> None:
     tmp = path.with_name(f".{path.name}.partial")
     if tmp.exists() and not (tmp / MARKER).is_file():
         raise ValueError(f"{tmp} exists and was not made by write_bank; move it away (it is never deleted)")
-    if tmp.exists() and _read_json(tmp / "job.json") != job:
+    if tmp.exists() and read_json(tmp / "job.json", MAX_META_BYTES) != job:
         shutil.rmtree(tmp)
     tmp.mkdir(parents=True, exist_ok=True)
     (tmp / MARKER).touch()
@@ -143,23 +141,6 @@ def _write(path: Path, config: PlumeConfig, job: dict, progress: bool) -> None:
     for stale in [*tmp.glob("batch-*.npy"), tmp / "job.json", tmp / MARKER]:
         stale.unlink()
     tmp.rename(path)
-
-
-def _regular(path: Path) -> bool:
-    """Whether ``path`` is a regular file (not a device, a FIFO or a folder; a link is followed)."""
-    try:
-        return stat.S_ISREG(path.stat().st_mode)
-    except OSError:
-        return False
-
-
-def _read_json(path: Path) -> dict | None:
-    if not _regular(path) or path.stat().st_size > MAX_META_BYTES:
-        return None
-    try:
-        return json.loads(path.read_text())
-    except (OSError, ValueError):
-        return None
 
 
 def bank_bytes(config: PlumeConfig, realisations: int, n_intervals: int) -> int:
@@ -242,7 +223,7 @@ class Bank:
 
     def __init__(self, path: str | Path) -> None:
         self.path = Path(path)
-        meta = _read_json(self.path / "bank.json")
+        meta = read_json(self.path / "bank.json", MAX_META_BYTES)
         if not isinstance(meta, dict) or meta.get("format") != FORMAT:
             raise ValueError(f"{self.path} is not a plume bank (no readable bank.json; write one with write_bank)")
         if meta.get("version") != VERSION:
@@ -267,7 +248,7 @@ class Bank:
         shapes = {"puffs": (5, m, t, meta["width"]), "n_live": (m, t), "wind": (2, m, t, nx + 2, ny + 2)}
         for name, shape in shapes.items():
             file = self.path / f"{name}.npy"
-            if not _regular(file):
+            if not file.is_file():  # a link is followed: to a device or a FIFO it is refused
                 raise ValueError(f"{file} is missing or not a regular file")
             try:  # the header is checked against the file's real size before anything is mapped
                 array = np.load(file, mmap_mode="r", allow_pickle=False)
