@@ -74,7 +74,7 @@ from odor_marl.evaluation.datasets import collect_pairs
 from odor_marl.evaluation.monte_carlo import evaluate
 from odor_marl.io import write_json
 from odor_marl.plume import write_bank
-from odor_marl.seeds import BENCHMARK_FIRST, CALIBRATION_FIRST, TRAINING_OFFSET
+from odor_marl.seeds import BENCHMARK_FIRST, TRAINING_OFFSET
 from odor_marl.world.config import SearchConfig, make_config
 
 ARMS = ("bc", "dagger", "dagger + ddpg (paper)", "dagger + ddpg (horizon)", "dagger + ppo",
@@ -121,17 +121,12 @@ class LearningConfig:
         object.__setattr__(self, "tasks", check_names("tasks", self.tasks, SUITE + (PAPER_WORLD,)))
         object.__setattr__(self, "arms", check_names("arms", self.arms, ARMS))
         check_text("benchmark", self.benchmark)
-        check_int("seeds", self.seeds, 1, 100)
-        for name in ("teacher_trials", "n_rules", "ppo_worlds", "es_worlds", "ddpg_worlds", "curve_points",
-                     "calibration_trials", "cem_trials", "cem_population", "cem_elite"):  # fmt: skip
+        self.memory()  # the shared settings (seeds, teacher data, rules, calibration, CEM, test trials), checked there
+        for name in ("ppo_worlds", "es_worlds", "ddpg_worlds", "curve_points"):
             check_int(name, getattr(self, name), 1, 10**6)
         check_int("training_plumes", self.training_plumes, 0, 10**5)
         check_int("budget", self.budget, 1, 10**9)
         check_int("paper_budget", self.paper_budget, 1, 10**9)
-        check_int("cem_iterations", self.cem_iterations, 0, 10**4)
-        check_int("test_trials", self.test_trials, 1, CALIBRATION_FIRST)
-        if self.cem_elite > self.cem_population:
-            raise ValueError(f"cem_elite = {self.cem_elite} must be at most cem_population = {self.cem_population}")
         check_choice("backend", self.backend, BACKENDS)
 
     def memory(self) -> MemoryConfig:
