@@ -27,4 +27,8 @@ __getattr__, __dir__ = lazy_names(__name__, _HOMES, globals())
 numerics.warn_if_unpinned()
 
 if "odor_marl/PlumeSearch-v0" not in gymnasium.registry:
+    from odor_marl.world.tasks import gym_ids
+
     gymnasium.register(id="odor_marl/PlumeSearch-v0", entry_point="odor_marl.envs.gym_env:PlumeSearchEnv")
+    for _id, _preset in gym_ids().items():  # one id per single-robot task and paper preset
+        gymnasium.register(id=_id, entry_point="odor_marl.envs.gym_env:PlumeSearchEnv", kwargs={"config": _preset})

@@ -13,7 +13,9 @@ from pettingzoo.test import api_test, parallel_api_test
 
 import odor_marl
 from odor_marl import make_config, parallel_env
+from odor_marl.envs.gym_env import PlumeSearchEnv
 from odor_marl.world.core import FOUND, STATUS
+from odor_marl.world.tasks import gym_ids
 
 #: Every preset and task: PettingZoo's six tests run on each (``test_pettingzoo_tests``).
 PRESET_NAMES = sorted(odor_marl.PRESETS)
@@ -291,3 +293,13 @@ def test_env_is_the_aec_factory():
     from pettingzoo.utils.env import AECEnv
 
     assert isinstance(odor_marl.env("paper"), AECEnv) and odor_marl.env is odor_marl.aec_env
+
+
+@pytest.mark.parametrize("env_id, preset", list(gym_ids().items()))
+def test_every_single_robot_task_has_a_gymnasium_id_that_passes_the_checker(env_id, preset):
+    env = gymnasium.make(env_id)
+    assert env.unwrapped.config == make_config(preset)
+    check_env(env.unwrapped)
+    obs, _ = env.reset(seed=3)
+    direct = PlumeSearchEnv(preset)
+    assert np.array_equal(obs, direct.reset(seed=3)[0])  # the id is the preset, nothing else

@@ -109,3 +109,15 @@ def task(name: str) -> Task:
     if name not in TASKS:
         raise ValueError(f"unknown task {name!r}; tasks are {sorted(TASKS)}")
     return TASKS[name]
+
+
+def gym_ids() -> dict[str, str]:
+    """The Gymnasium id of every single-robot task and of the calibrated paper world -> its preset: the name in
+    CamelCase with its version, ``odor_marl/SearchLateral-v0`` for ``search_lateral_v0``, ``odor_marl/Paper-v0``
+    and ``odor_marl/PaperCalibrated-v0`` for the paper's presets (registered when ``odor_marl`` is imported)."""
+    names = [t.name for t in TASKS.values() if t.fields.get("n_robots", 1) == 1] + ["paper_calibrated"]
+    ids = {}
+    for name in names:
+        stem, version = (name.rsplit("_v", 1) if name.rsplit("_v", 1)[-1].isdigit() else (name, "0"))
+        ids[f"odor_marl/{''.join(word.capitalize() for word in stem.split('_'))}-v{version}"] = name
+    return ids
