@@ -97,8 +97,10 @@ def warn_if_unpinned() -> None:
     """Warn once per library that was imported before ``pin()`` and so runs its native code paths."""
     for name in set(unpinned()) - _warned:
         _warned.add(name)
-        warnings.warn(f"{name} was imported before odor_marl, so its numbers may depend on this CPU; import "
-                      f"odor_marl first (or set {OPT_OUT}=1 to accept native code paths)", stacklevel=3)  # fmt: skip
+        warnings.warn(f"{name} was imported before odor_marl, so its numbers may depend on this CPU and differ from "
+                      "the project's pinned figures; import odor_marl first, or run the script with `python -m "
+                      f"odor_marl.run SCRIPT` (or set {OPT_OUT}=1 to accept native code paths)",
+                      stacklevel=3)  # fmt: skip
 
 
 def record() -> dict[str, object]:

@@ -105,3 +105,15 @@ def test_a_library_loaded_before_the_pin_is_recorded_and_the_run_not_called_pinn
         pytest.skip("this CPU has no SIMD unit that torch or numpy uses: native and pinned paths coincide")
     assert record["pinned"] is False and set(record["native"]) <= {"numpy", "torch"} and record["native"]
     assert record["settings"] == numerics.settings()  # what was asked, beside what runs
+
+
+def test_the_launcher_pins_a_script_that_imports_numpy_and_torch_first(tmp_path):
+    script = tmp_path / "user.py"
+    script.write_text("import sys, json, numpy, torch\nimport odor_marl.numerics as n\n"
+                      "print(json.dumps([n.record(), torch.backends.cpu.get_cpu_capability(), sys.argv[1:]]))\n")  # fmt: skip
+    done = run(f"import runpy, sys; sys.argv = ['odor_marl.run', {str(script)!r}, 'x', '--y']; "
+               "runpy.run_module('odor_marl.run', run_name='__main__')", PYTHONWARNINGS="error::UserWarning")  # fmt: skip
+    assert done.returncode == 0, done.stderr[-2000:]
+    record, capability, argv = json.loads(done.stdout)
+    assert record == {"pinned": True, "settings": numerics.settings()} and capability == "DEFAULT"
+    assert argv == ["x", "--y"]
