@@ -37,7 +37,8 @@ def test_the_learning_study_at_toy_size_runs_every_arm_and_resumes(tmp_path, cap
     assert (out / "search_lateral_v0" / "seed_0" / "unit.json").read_bytes() == before
     arms = out / "search_lateral_v0" / "seed_0" / "arms"
     trained = {p: p.stat().st_mtime_ns for p in arms.glob("*/result.json")}
-    assert main([*args, "learning.test_trials=12"]) == 0  # other test trials: the unit again, no arm retrained
+    assert main([*args, "learning.test_trials=12"]) == 2  # other settings: refused without --overwrite
+    assert main([*args, "learning.test_trials=12", "--overwrite"]) == 0  # the unit again, no arm retrained
     assert {p: p.stat().st_mtime_ns for p in arms.glob("*/result.json")} == trained
     assert len(json.loads((out / "search_lateral_v0" / "seed_0" / "unit.json").read_text())["outcomes"]["bc"]) == 12
 
