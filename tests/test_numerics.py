@@ -109,10 +109,11 @@ def test_a_library_loaded_before_the_pin_is_recorded_and_the_run_not_called_pinn
 
 def test_the_launcher_pins_a_script_that_imports_numpy_and_torch_first(tmp_path):
     script = tmp_path / "user.py"
-    script.write_text("import sys, json, numpy, torch\nimport odor_marl.numerics as n\n"
-                      "print(json.dumps([n.record(), torch.backends.cpu.get_cpu_capability(), sys.argv[1:]]))\n")  # fmt: skip
-    done = run(f"import runpy, sys; sys.argv = ['odor_marl.run', {str(script)!r}, 'x', '--y']; "
-               "runpy.run_module('odor_marl.run', run_name='__main__')", PYTHONWARNINGS="error::UserWarning")  # fmt: skip
+    script.write_text("import sys, json, numpy, torch\nimport odor_marl.numerics as n\nprint(json.dumps("
+                      "[n.record(), torch.backends.cpu.get_cpu_capability(), sys.argv[1:]]))\n")  # fmt: skip
+    launch = (f"import runpy, sys; sys.argv = ['odor_marl.run', {str(script)!r}, 'x', '--y']; "
+              "runpy.run_module('odor_marl.run', run_name='__main__')")  # fmt: skip
+    done = run(launch, PYTHONWARNINGS="error::UserWarning")
     assert done.returncode == 0, done.stderr[-2000:]
     record, capability, argv = json.loads(done.stdout)
     assert record == {"pinned": True, "settings": numerics.settings()} and capability == "DEFAULT"
