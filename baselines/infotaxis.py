@@ -1,11 +1,9 @@
 """Infotaxis (Vergassola, Villermaux & Shraiman 2007): move where the expected entropy of the belief over the
 source's position drops most.
 
-The robot keeps a posterior P over the source position on a grid of ``cell`` m over the arena (uniform
-at the start). After each step it multiplies P by the likelihood of what it sensed at its position r: a
-hit (reading above ``threshold``) with probability w(r - r0), or a miss with 1 - w, w being the task's
-``DetectionMap``; cells within ``success_radius`` of r are set to 0 (the source would have been found),
-and P is normalised. Each move r' (``n_moves`` headings at ``step`` m; staying put if ``stay``) is
+The robot keeps a posterior P over the source position on a grid of ``cell`` m over the arena, the world's
+``odor_marl.world.belief.Belief`` (Bayes' rule with a hit or a miss at its position each step, w the task's
+``DetectionMap``). Each move r' (``n_moves`` headings at ``step`` m; staying put if ``stay``) is
 scored by the expected entropy after it,
 
     E[S'](r') = (1 - P_f) (S(P~) - I),    I = H(p_h) - sum_r0 P~(r0) H(w(r' - r0)),
@@ -22,9 +20,8 @@ proxy of the remaining search time that keeps infotaxis from long detours when i
 far away.
 
 Several robots (``cooperative``): one belief per world, updated with every running robot's reading;
-each robot then picks its own move on that belief. A robot that has stopped inside the arena found a
-source (the env stops robots only there, at the arena's edge or at the step limit): that source is
-known, and its own plume no longer counts as evidence for the others, w -> 1 - (1 - w)(1 - w_found).
+each robot then picks its own move on that belief; found sources are known to the belief and their plumes
+discounted, w -> 1 - (1 - w)(1 - w_found) (``Belief``).
 
 ``direct`` action model. Needs ``Sensed.position`` and ``Sensed.running``.
 """
@@ -37,6 +34,7 @@ import numpy as np
 from odor_marl.evaluation.controller import Sensed
 from odor_marl.plume import compiled
 from odor_marl.world.actions import direct_action, wrap_angle
+from odor_marl.world.belief import Belief
 from odor_marl.world.detection import DetectionMap
 
 
@@ -62,85 +60,41 @@ class Infotaxis:
     def __init__(self, likelihood: DetectionMap, area: tuple[float, float, float, float], threshold: float,
                  success_radius: float = 2.0, cell: float | None = None, n_moves: int = 8, stay: bool = False,
                  step: float = 1.0, cooperative: bool = True, space_aware: bool = False) -> None:  # fmt: skip
-        self.map, self.threshold = likelihood, float(threshold)
-        self.table = likelihood.table(self.threshold)  # in [EPS, 1 - EPS]: both logarithms finite
+        self.state = Belief(likelihood, area, threshold, success_radius, cell, cooperative)
+        self.map, self.threshold, self.table = likelihood, self.state.threshold, self.state.table
         self.log_w, self.log_m = np.log(self.table), np.log1p(-self.table)
-        self.cell = likelihood.cell if cell is None else float(cell)
+        self.cell, self.xs, self.ys = self.state.cell, self.state.xs, self.state.ys
         self.x_min, self.x_max, self.y_min, self.y_max = area
         self.radius, self.step, self.cooperative, self.space_aware = success_radius, step, cooperative, space_aware
-        self.xs = np.arange(self.x_min + self.cell / 2, self.x_max, self.cell)  # cell centres (m)
-        self.ys = np.arange(self.y_min + self.cell / 2, self.y_max, self.cell)
         angles = 2 * np.pi * np.arange(n_moves) / n_moves
         moves = step * np.stack([np.cos(angles), np.sin(angles)], -1)
         self.moves = np.vstack([moves, np.zeros((1, 2))]) if stay else moves  # (M, 2) m
 
     # ------------------------------------------------------------------------------------- belief
     def reset(self, batch_size: int, n_robots: int) -> None:
-        groups = 1 if self.cooperative else n_robots
-        cells = (len(self.xs), len(self.ys))
-        self.belief = np.full((batch_size, groups, *cells), 1.0 / (cells[0] * cells[1]))  # (B, G, nx, ny)
-        members = n_robots if self.cooperative else 1
-        self.found_at = np.zeros((batch_size, groups, members, 2))  # where each robot of a group found a source
-        self.found = np.zeros((batch_size, groups, members), dtype=bool)
+        self.state.reset(batch_size, n_robots)
 
-    def group(self, values: np.ndarray) -> np.ndarray:
-        """(B, N, ...) per robot -> (B, G, N_g, ...) per group (G = 1, or N groups of one)."""
-        b, n = values.shape[:2]
-        return values.reshape(b, 1, n, *values.shape[2:]) if self.cooperative else values[:, :, None]
-
-    def window(self, pos: np.ndarray) -> np.ndarray:
-        """(..., 2) positions -> (..., nx, ny): w(r - r0) for every cell r0."""
-        dx = pos[..., 0, None] - self.xs
-        dy = pos[..., 1, None] - self.ys
-        i, j = self.map.bins(dx, dy)
-        return self.table[i[..., :, None], j[..., None, :]]
-
-    def disc(self, pos: np.ndarray) -> np.ndarray:
-        """(..., 2) positions -> (..., nx, ny) bool: cells within the success radius."""
-        dx = pos[..., 0, None, None] - self.xs[:, None]
-        dy = pos[..., 1, None, None] - self.ys[None, :]
-        return dx * dx + dy * dy <= self.radius**2
-
-    def found_factor(self, pos: np.ndarray) -> np.ndarray:
-        """(B, G, K, 2) positions -> (B, G, K): the chance of no hit there from the group's found sources."""
-        if not self.found.any():
-            return np.ones(pos.shape[:-1])
-        off = pos[:, :, :, None, :] - self.found_at[:, :, None]  # (B, G, K, Ng, 2)
-        w = np.where(self.found[:, :, None], self.map.at(off[..., 0], off[..., 1], self.threshold), 0.0)
-        return np.prod(1 - w, axis=-1)
+    @property
+    def belief(self) -> np.ndarray:
+        """(B, G, nx, ny) the posterior over the source position (``Belief.p``)."""
+        return self.state.p
 
     def update(self, sensed: Sensed) -> None:
         """Bayes' rule with every running robot's reading at its position; found sources become known."""
-        pos = self.group(sensed.position)  # (B, G, Ng, 2)
-        running = self.group(sensed.running)  # (B, G, Ng)
-        hit = self.group(sensed.reading > self.threshold)
-        w = 1 - (1 - self.window(pos)) * self.found_factor(pos)[..., None, None]  # (B, G, Ng, nx, ny)
-        like = np.where(hit[..., None, None], w, 1 - w)
-        like = np.where(running[..., None, None], like, 1.0)
-        inside = ((pos[..., 0] >= self.x_min) & (pos[..., 0] <= self.x_max) & (pos[..., 1] >= self.y_min)
-                  & (pos[..., 1] <= self.y_max))  # fmt: skip
-        newly = ~running & inside & ~self.found  # stopped inside the arena: at a source
-        self.found_at = np.where(newly[..., None], pos, self.found_at)
-        self.found |= newly
-        # No source left within reach of a running robot (it would have stopped), nor at a found one
-        # (each source is found once).
-        checked = (self.disc(pos) & (running | self.found)[..., None, None]).any(axis=2)
-        post = np.where(checked, 0.0, self.belief * like.prod(axis=2))
-        total = post.sum(axis=(2, 3), keepdims=True)
-        self.belief = np.where(total > 0, post / np.where(total > 0, total, 1.0), self.belief)
+        self.state.update(sensed.position, sensed.running, sensed.reading > self.threshold)
 
     # ----------------------------------------------------------------------------------- decision
     def scores(self, sensed: Sensed) -> np.ndarray:
         """(B, N, M) score of each move (least is best): the expected entropy after it, or the space-aware
         proxy; inf for moves off the arena."""
-        pos = self.group(sensed.position)  # (B, G, Ng, 2)
+        pos = self.state.group(sensed.position)  # (B, G, Ng, 2)
         cand = pos[..., None, :] + self.moves  # (B, G, Ng, M, 2)
         b, g, ng, m = cand.shape[:4]
         flat = np.ascontiguousarray(cand.reshape(b, g, ng * m, 2))
-        miss = self.found_factor(flat)
+        miss = self.state.found_factor(flat)
         if compiled.USE_NUMBA:
             score = np.zeros(flat.shape[:3])
-            running = np.repeat(self.group(sensed.running), m, axis=2)  # finished robots' moves are not scored
+            running = np.repeat(self.state.group(sensed.running), m, axis=2)  # finished robots' moves are not scored
             with np.errstate(divide="ignore", invalid="ignore"):
                 plogp = np.where(self.belief > 0, self.belief * np.log(self.belief), 0.0)
             _scores_compiled(self.belief, plogp, flat, miss, running, self.table, self.log_w, self.log_m,
@@ -157,9 +111,9 @@ class Infotaxis:
     def _scores_numpy(self, flat: np.ndarray, miss: np.ndarray) -> np.ndarray:
         """The scores of candidate positions ``flat`` (B, G, K, 2) as array algebra: the readable statement
         of what ``_scores_compiled`` computes in one pass over the cells (its test oracle)."""
-        w = 1 - (1 - self.window(flat)) * miss[..., None, None]  # (B, G, K, nx, ny)
+        w = 1 - (1 - self.state.window(flat)) * miss[..., None, None]  # (B, G, K, nx, ny)
         p = self.belief[:, :, None]  # (B, G, 1, nx, ny)
-        near = self.disc(flat)
+        near = self.state.disc(flat)
         p_found = np.where(near, p, 0.0).sum(axis=(3, 4))
         rest = np.where(near, 0.0, p)
         z = rest.sum(axis=(3, 4), keepdims=True)

@@ -1,11 +1,14 @@
 """Honest judging: the blind ceiling of a world and the odour share of a policy, as every report gives them.
 
-* The **blind policies** of a world: Straight, Upwind, and the best constant Levy action and constant
-  direct action, each chosen by a grid search (``experiments.tuning``: 216 and 210 candidates by default)
+* The **blind policies** of a world: Straight, Upwind, and the best constant action of each action model,
+  Levy (mu, alpha, beta), direct (turn, step) and wind (heading offset from upwind, step), each chosen by a
+  grid search (``experiments.tuning``: 1,331, 1,460 and 1,460 candidates by default, fine enough that
+  doubling every axis moves no task's best by 2 points on calibration trials: ``scripts/blind_grid_check.py``)
   on calibration trials of the world (trial indices from ``odor_marl.seeds.BENCHMARK_FIRST``, which no
-  test uses). Its **blind ceiling** on some trials is the best of them on those trials; reports that also
-  run odour-using policies with their readings masked count those masked twins as blind policies too
-  (a masked policy with memory, e.g. a zigzag, is still odour-blind).
+  test uses). Reports that also run odour-using policies with their readings masked count those masked twins
+  as blind policies too (a masked policy with memory, e.g. a zigzag, is still odour-blind). The benchmark's
+  **blind ceiling** is the blind policy best on its calibration trials, reported on the test trials; the
+  other reports give the best blind policy on the trials they evaluate.
 * A policy's **odour share**: its success minus the success of the same policy with its odour readings
   masked (``OdourBlind``), on the same trials, with McNemar's exact test; a policy *uses odour* only
   when the share is > 0 at p < 0.05.
@@ -14,6 +17,7 @@
 from __future__ import annotations
 
 from collections.abc import Iterable
+from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
@@ -29,7 +33,10 @@ from odor_marl.world.config import SearchConfig
 from odor_marl.world.observations import odour_columns
 
 #: The blind policies' names, in report order.
-BLIND = ("straight", "upwind", "blind levy", "blind direct")
+BLIND = ("straight", "upwind", "blind levy", "blind direct", "blind wind")
+#: The constant families of the blind search: name -> controller from parameter rows (``experiments.tuning``).
+CONSTANTS = {"blind levy": tuning.constant_levy, "blind direct": tuning.constant_direct,
+             "blind wind": tuning.constant_wind}  # fmt: skip
 
 
 def masked(name: str) -> str:
@@ -37,17 +44,34 @@ def masked(name: str) -> str:
     return f"{name} (odour masked)"
 
 
-def search_blind(config: SearchConfig, trials: int = 200, levy_steps: int = 6, direct_turns: int = 15,
-                 direct_steps: int = 14, plumes: list | None = None) -> dict:  # fmt: skip
-    """The best constant Levy (mu, alpha, beta) and direct (turn, step) actions on ``trials`` calibration trials:
-    {"blind levy" | "blind direct": {"params", "calibration_success", "candidates"}}. ``plumes``: those trials'
-    recorded batches, when the caller shares them."""
+@dataclass(frozen=True)
+class BlindGrids:
+    """The blind search's grid sizes: ``levy_steps`` per Levy axis; ``turns`` x ``steps`` for the direct and the
+    wind model (``experiments.tuning.levy_grid`` and ``direct_grid``)."""
+
+    levy_steps: int = 11
+    turns: int = 73
+    steps: int = 20
+
+    def grids(self) -> dict[str, np.ndarray]:
+        angles = tuning.direct_grid(self.turns, self.steps)
+        return {"blind levy": tuning.levy_grid(self.levy_steps), "blind direct": angles, "blind wind": angles}
+
+    def doubled(self) -> BlindGrids:
+        """Every axis twice as fine, the old points among the new ones (n -> 2n - 1)."""
+        return BlindGrids(2 * self.levy_steps - 1, 2 * self.turns - 1, 2 * self.steps)
+
+
+def search_blind(config: SearchConfig, trials: int = 200, grids: BlindGrids = BlindGrids(),
+                 plumes: list | None = None) -> dict:  # fmt: skip
+    """The best constant action of each model on ``trials`` calibration trials: {"blind levy" | "blind direct" |
+    "blind wind": {"params", "calibration_success", "candidates"}}. ``plumes``: those trials' recorded batches,
+    when the caller shares them."""
     plumes = list(record_batches(config, trials, BENCHMARK_FIRST)) if plumes is None else plumes
     out = {}
-    grids = {"blind levy": (tuning.constant_levy, tuning.levy_grid(levy_steps)),
-             "blind direct": (tuning.constant_direct, tuning.direct_grid(direct_turns, direct_steps))}  # fmt: skip
-    for name, (make, grid) in grids.items():
-        params, rate = tuning.best(grid, tuning.score_grid(make, grid, config, trials, BENCHMARK_FIRST, plumes))
+    for name, grid in grids.grids().items():
+        success = tuning.score_grid(CONSTANTS[name], grid, config, trials, BENCHMARK_FIRST, plumes)
+        params, rate = tuning.best(grid, success)
         out[name] = {"params": params.tolist(), "calibration_success": rate, "candidates": len(grid)}
     return out
 
@@ -55,25 +79,25 @@ def search_blind(config: SearchConfig, trials: int = 200, levy_steps: int = 6, d
 def blind_policies(chosen: dict) -> dict[str, Controller]:
     """Straight, Upwind and the chosen constant actions (``search_blind``'s result) as controllers."""
     return {"straight": Straight(), "upwind": Upwind(),
-            "blind levy": tuning.constant_levy(np.array(chosen["blind levy"]["params"])),
-            "blind direct": tuning.constant_direct(np.array(chosen["blind direct"]["params"]))}  # fmt: skip
+            **{name: make(np.array(chosen[name]["params"])) for name, make in CONSTANTS.items()}}
 
 
 def cached_blind_search(path: str | Path, config: SearchConfig, trials: int = 200) -> dict:
-    """``search_blind`` on ``config``, kept in the JSON file ``path`` for this config and trial count (searched
-    again when the file holds no ``valid_blind_search``)."""
-    return cached_json(Path(path), {"config": config.to_dict(), "trials": trials}, "chosen",
-                       lambda: search_blind(config, trials), valid_blind_search)
+    """``search_blind`` on ``config``, kept in the JSON file ``path`` for this config, trial count and grids
+    (searched again when the file holds no ``valid_blind_search``)."""
+    key = {"config": config.to_dict(), "trials": trials, "grids": asdict(BlindGrids())}
+    return cached_json(Path(path), key, "chosen", lambda: search_blind(config, trials), valid_blind_search)
 
 
 def valid_blind_search(chosen: dict) -> bool:
     """Whether ``chosen`` is what ``search_blind`` writes: a Levy (mu, alpha, beta) inside ``LEVY_BOUNDS``, a
-    direct (turn in [-pi, pi] rad, step in (0, 1] m), each with a calibration success in [0, 1]."""
-    levy, direct = (np.asarray(chosen[name]["params"], dtype=float) for name in ("blind levy", "blind direct"))
+    direct and a wind (angle in [-pi, pi] rad, step in (0, 1] m), each with a calibration success in [0, 1]."""
+    levy, *angled = (np.asarray(chosen[name]["params"], dtype=float) for name in CONSTANTS)
     lo, hi = np.array(LEVY_BOUNDS, dtype=float).T
-    rates = [float(chosen[name]["calibration_success"]) for name in ("blind levy", "blind direct")]
-    return (levy.shape == (3,) and bool(((lo <= levy) & (levy <= hi)).all()) and direct.shape == (2,)
-            and abs(direct[0]) <= np.pi and 0.0 < direct[1] <= 1.0 and all(0.0 <= r <= 1.0 for r in rates))
+    rates = [float(chosen[name]["calibration_success"]) for name in CONSTANTS]
+    return (levy.shape == (3,) and bool(((lo <= levy) & (levy <= hi)).all())
+            and all(a.shape == (2,) and abs(a[0]) <= np.pi and 0.0 < a[1] <= 1.0 for a in angled)
+            and all(0.0 <= r <= 1.0 for r in rates))  # fmt: skip
 
 
 def odour_share(success: np.ndarray, masked_success: np.ndarray) -> dict:

@@ -3,7 +3,7 @@
 A candidate grid is a (C, P) array of parameter vectors and a function that turns a (B, P) array (one row
 per world) into a controller. ``score_grid`` scores every candidate on the same trials (common random
 numbers): the plumes are recorded once per batch of trials and every candidate reads them through a
-``TiledPlume``. The grids here are the benchmark's: constant Levy and direct actions (the odour-blind
+``TiledPlume``. The grids here are the benchmark's: constant Levy, direct and wind actions (the odour-blind
 policies of the blind ceiling) and surge-and-cast's parameters.
 """
 
@@ -30,14 +30,16 @@ def product(*axes) -> np.ndarray:
     return np.array(list(itertools.product(*axes)), dtype=float)
 
 
-def levy_grid(n: int = 6) -> np.ndarray:
-    """n^3 constant (mu, alpha, beta), each on n even steps over its bounds (n = 6: 216 candidates)."""
+def levy_grid(n: int = 11) -> np.ndarray:
+    """n^3 constant (mu, alpha, beta), each on n even steps over its bounds (n = 11: 1,331 candidates, alpha and
+    beta 0.1 apart)."""
     return product(*(np.linspace(lo, hi, n) for lo, hi in LEVY_BOUNDS))
 
 
-def direct_grid(turns: int = 15, steps: int = 14) -> np.ndarray:
-    """turns x steps constant (turn, step): turns evenly over [-pi, pi] (0 among them for odd counts), steps
-    evenly over (0, 1] m (the default 210 candidates)."""
+def direct_grid(turns: int = 73, steps: int = 20) -> np.ndarray:
+    """turns x steps constant (turn, step), or (offset from upwind, step) for the wind model: angles evenly over
+    [-pi, pi] (0 among them for odd counts; 73: 5 degrees apart), steps evenly over (0, 1] m (20: 0.05 m apart;
+    the default 1,460 candidates)."""
     return product(np.linspace(-np.pi, np.pi, turns), np.linspace(1.0 / steps, 1.0, steps))
 
 
@@ -49,6 +51,11 @@ def constant_levy(params: np.ndarray) -> ConstantAction:
 def constant_direct(params: np.ndarray) -> ConstantAction:
     """Constant direct actions from rows (turn in rad, step in m), (P,) or (B, P)."""
     return ConstantAction("direct", direct_action(params[..., 0], params[..., 1]))
+
+
+def constant_wind(params: np.ndarray) -> ConstantAction:
+    """Constant wind-model actions from rows (heading offset from upwind in rad, step in m), (P,) or (B, P)."""
+    return ConstantAction("wind", direct_action(params[..., 0], params[..., 1]))
 
 
 #: Surge-and-cast's search axes: detection threshold (reading units), surge steps after a detection, the

@@ -1,9 +1,10 @@
-"""Atomic file writes (results appear whole or not at all, even if a run is killed mid-write) and the one bounded
-reader of the JSON files the project reads back."""
+"""Atomic file writes (results appear whole or not at all, even if a run is killed mid-write), one writer per
+folder, and the one bounded reader of the JSON files the project reads back."""
 
 from __future__ import annotations
 
 import errno
+import fcntl
 import json
 import shutil
 import stat
@@ -27,6 +28,23 @@ def atomic_path(path: str | Path) -> Iterator[Path]:
         tmp.replace(path)
     finally:
         tmp.unlink(missing_ok=True)
+
+
+@contextmanager
+def writer_lock(path: Path) -> Iterator[None]:
+    """Hold ``.NAME.lock`` beside ``path`` (an advisory ``flock``) while one writer works; a second writer into
+    the same folder is refused at once (e.g. instead of mixing its plume realisations into the first's)."""
+    lock = path.with_name(f".{path.name}.lock")
+    with open(lock, "a") as handle:
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            raise ValueError(f"{path} is being written by another process ({lock} is locked)") from None
+        try:
+            yield
+        finally:
+            lock.unlink(missing_ok=True)
+            fcntl.flock(handle, fcntl.LOCK_UN)
 
 
 def write_json(path: str | Path, data: Any) -> Path:

@@ -13,9 +13,9 @@ from baselines.constant import ConstantAction
 from baselines.surge_cast import sweep_index
 from experiments import tuning
 from experiments.cli import main
-from experiments.judging import BLIND, masked
-from experiments.studies.benchmark import ODOUR, POLICIES, QUICK, BenchmarkConfig, benchmark, judge
-from odor_marl.evaluation.controller import OdourBlind
+from experiments.judging import BLIND, BlindGrids, masked
+from experiments.studies.benchmark import POLICIES, QUICK, BenchmarkConfig, benchmark, judge
+from odor_marl.evaluation.controller import OdourBlind, Sensed
 from odor_marl.evaluation.monte_carlo import Trials, record_plume, run_trials
 from odor_marl.world.actions import levy_action
 from odor_marl.world.config import make_config
@@ -42,10 +42,34 @@ def test_a_tiled_batch_of_candidates_equals_each_candidate_run_alone():
 
 def test_grids_have_the_documented_sizes_and_bounds():
     levy, direct, surge = tuning.levy_grid(), tuning.direct_grid(), tuning.surge_grid()
-    assert levy.shape == (216, 3) and direct.shape == (210, 2) and surge.shape == (432, 5)
-    assert levy[:, 0].min() == 1.02 and levy[:, 0].max() == 3.0 and set(levy[:, 1]) == set(np.linspace(0, 1, 6))
+    assert levy.shape == (1331, 3) and direct.shape == (1460, 2) and surge.shape == (432, 5)
+    assert levy[:, 0].min() == 1.02 and levy[:, 0].max() == 3.0 and set(levy[:, 1]) == set(np.linspace(0, 1, 11))
     assert direct[:, 0].min() == -np.pi and direct[:, 0].max() == np.pi and 0.0 in direct[:, 0]
-    assert direct[:, 1].min() == pytest.approx(1 / 14) and direct[:, 1].max() == 1.0
+    assert np.diff(np.unique(direct[:, 0])) == pytest.approx(np.radians(5.0))
+    assert direct[:, 1].min() == pytest.approx(0.05) and direct[:, 1].max() == 1.0
+    grids, fine = BlindGrids().grids(), BlindGrids().doubled().grids()
+    assert list(grids) == ["blind levy", "blind direct", "blind wind"] == [b for b in BLIND if b.startswith("blind")]
+    for name, grid in grids.items():  # doubling keeps every old point and halves every spacing
+        assert {tuple(np.round(r, 12)) for r in grid} <= {tuple(np.round(r, 12)) for r in fine[name]}
+    assert fine["blind levy"].shape == (21**3, 3) and fine["blind wind"].shape == (145 * 40, 2)
+
+
+def test_a_constant_wind_action_holds_its_offset_from_upwind():
+    """The wind model's constant (offset, step): every step the robot heads ``offset`` off the upwind direction it
+    read, whatever its heading was."""
+    config = make_config("search_lateral_v0_test", max_steps=6, action_model="wind")
+    core = SearchCore(config, 4)
+    core.reset(seed=0)
+    policy = tuning.constant_wind(np.array([np.radians(30.0), 0.5]))
+    policy.reset(4, 1)
+    for _ in range(5):
+        upwind = np.arctan2(-core.wind[..., 1], -core.wind[..., 0])
+        before, active = core.pos.copy(), core.active
+        core.step(policy.act(core.obs, Sensed.from_core(core)))
+        moved = core.pos - before
+        heading = np.arctan2(moved[..., 1], moved[..., 0])
+        turn = (heading - upwind - np.radians(30.0) + np.pi) % (2 * np.pi) - np.pi
+        assert np.allclose(turn[active], 0.0) and np.allclose(np.hypot(*moved.transpose(2, 0, 1))[active], 0.5)
 
 
 def test_sweep_index_by_hand():
@@ -107,8 +131,9 @@ def _trials(success: list[int]) -> Trials:
 
 
 def test_judge_odour_share_and_blind_ceilings_by_hand():
-    """A blind policy's share is 0 exactly; the ceiling is the best blind policy, masked baselines included,
-    never below Straight or Upwind; a share counts as odour use only when positive at p < 0.05."""
+    """A blind policy's share is 0 exactly; the ceiling is the blind policy best on the calibration trials,
+    masked baselines included, reported on the test trials, beside the highest blind policy on the test trials;
+    the best odour-using baseline likewise; a share counts as odour use only when positive at p < 0.05."""
     n = 40
     rng = np.random.default_rng(1)
     raw = {}
@@ -120,17 +145,23 @@ def test_judge_odour_share_and_blind_ceilings_by_hand():
     raw["surge_cast"] = _trials([1] * 20 + [0] * 20)
     raw[masked("surge_cast")] = _trials([1] * 18 + [0] * 22)
     raw[masked("teacher")] = _trials([1] * 36 + [0] * 4)  # the teacher's masked twin is the best blind policy
-    out = judge(raw, BenchmarkConfig())
+    calibration = {name: _trials([0] * 20) for name in raw}
+    calibration["blind wind"] = _trials([1] * 9 + [0] * 11)  # on calibration trials the wind constant is best,
+    calibration["surge_cast"] = _trials([1] * 15 + [0] * 5)  # and the default surge-and-cast the best odour one
+    out = judge(raw, calibration, BenchmarkConfig())
     p = out["policies"]
     for name in BLIND:
         assert p[name]["odour_share"] == 0.0 and p[name]["odour_share_p"] == 1.0 and not p[name]["uses_odour"]
     assert p["infotaxis"]["odour_share"] == 0.75 and p["infotaxis"]["uses_odour"]
     assert p["surge_cast"]["odour_share"] == 0.05 and not p["surge_cast"]["uses_odour"]  # 2 trials to 0: p = 0.5
-    assert out["blind_ceiling"] == {"policy": masked("teacher"), "success": 0.9}
-    assert out["named_blind_ceiling"]["policy"] in BLIND
-    assert out["blind_ceiling"]["success"] >= max(p["straight"]["success"], p["upwind"]["success"])
-    assert out["best_odour"]["policy"] in ODOUR and out["rules"] == {"ceiling": False, "odour": out[
-        "best_odour"]["success"] >= 0.65}  # fmt: skip
+    assert out["blind_ceiling"] == {"policy": "blind wind", "success": p["blind wind"]["success"],
+                                    "calibration_success": 0.45}  # fmt: skip
+    assert out["highest_blind_on_test"] == {"policy": masked("teacher"), "success": 0.9, "calibration_success": 0.0}
+    assert out["best_odour"] == {"policy": "surge_cast", "success": 0.5, "calibration_success": 0.75}
+    assert out["highest_odour_on_test"]["policy"] == "infotaxis" and p["surge_cast"]["calibration_success"] == 0.75
+    assert out["rules"] == {"ceiling": p["blind wind"]["success"] <= 0.35, "odour": False}
+    tied = judge(raw, {name: _trials([0] * 20) for name in raw}, BenchmarkConfig())  # ties: the first in order
+    assert tied["blind_ceiling"]["policy"] == "straight" and tied["best_odour"]["policy"] == "teacher"
 
 
 def test_masking_a_blind_policy_changes_nothing():
@@ -164,7 +195,8 @@ def test_benchmark_at_toy_size_writes_its_outputs_and_resumes(tmp_path, monkeypa
         unit = result["tasks"][name]
         assert set(unit["policies"]) == set(POLICIES) and len(unit["policies"]["teacher"]["outcomes"]) == 10
         assert (tmp_path / "tasks" / name / f"{name}.png").stat().st_size > 0
-        assert unit["blind_ceiling"]["success"] >= unit["named_blind_ceiling"]["success"]
+        assert unit["highest_blind_on_test"]["success"] >= unit["blind_ceiling"]["success"]
+        assert unit["highest_blind_on_test"]["success"] >= max(unit["policies"][b]["success"] for b in BLIND)
     text = (tmp_path / "benchmark.md").read_text()
     assert "| `search_lateral_v0` |" in text and "odour share" in text and (tmp_path / "fig_benchmark.png").exists()
     monkeypatch.setattr("experiments.studies.benchmark.evaluate_task", lambda *a, **k: pytest.fail("not resumed"))

@@ -63,9 +63,10 @@ def test_a_cached_value_its_check_refuses_is_computed_again(tmp_path):
     assert cached_json(path, {"k": 1}, "value", lambda: [5, 6], lambda v: len(v) == 2) == [5, 6]
 
 
-def _blind(levy=(2.0, 0.5, 0.5), direct=(0.3, 0.5), rate=0.2) -> dict:
-    return {"blind levy": {"params": list(levy), "calibration_success": rate, "candidates": 216},
-            "blind direct": {"params": list(direct), "calibration_success": rate, "candidates": 210}}  # fmt: skip
+def _blind(levy=(2.0, 0.5, 0.5), direct=(0.3, 0.5), rate=0.2, wind=(0.2, 0.4)) -> dict:
+    return {"blind levy": {"params": list(levy), "calibration_success": rate, "candidates": 1331},
+            "blind direct": {"params": list(direct), "calibration_success": rate, "candidates": 1460},
+            "blind wind": {"params": list(wind), "calibration_success": rate, "candidates": 1460}}  # fmt: skip
 
 
 def test_a_blind_search_file_is_checked_against_the_search_it_claims(tmp_path):
@@ -73,16 +74,18 @@ def test_a_blind_search_file_is_checked_against_the_search_it_claims(tmp_path):
     path, calls = tmp_path / "blind_search.json", []
     for bad in (_blind(levy=(100, 100, 100)), _blind(levy=(1,)), _blind(levy=("a", "b", "c")),
                 _blind(direct=(4.0, 0.5)), _blind(direct=(0.0, 0.0)), _blind(rate=1.5), None, [],
-                {"blind levy": None}):  # fmt: skip
+                {"blind levy": None}, _blind(wind=(-4.0, 0.5)),
+                {k: v for k, v in _blind().items() if k != "blind wind"}):  # fmt: skip
         write_json(path, {"key": {"k": 1}, "chosen": bad})  # as cached_blind_search keeps it
         assert cached_json(path, {"k": 1}, "chosen", lambda: _count(calls), valid_blind_search)["answer"] == len(calls)
-    assert len(calls) == 9  # every one searched again
+    assert len(calls) == 11  # every one searched again (a search without the wind model too)
 
 
 def _unit(name="search_lateral_v0", trials=4) -> dict:
     outcomes = [1, 0, 0, 1][:trials]
-    row = {"success": float(np.mean(outcomes)), "any_source": 0.5, "outcomes": outcomes}
-    return {"task": name, "policies": {p: dict(row) for p in POLICIES}, "blind_ceiling": {"success": 0.5},
+    row = {"success": float(np.mean(outcomes)), "any_source": 0.5, "outcomes": outcomes, "calibration_success": 0.5}
+    return {"task": name, "policies": {p: dict(row) for p in POLICIES},
+            "blind_ceiling": {"policy": "blind wind", "success": 0.5},
             "best_odour": {"policy": "teacher", "success": 0.5}}  # fmt: skip
 
 
@@ -99,6 +102,10 @@ def test_a_benchmark_unit_is_this_tasks_and_its_rates_follow_its_outcomes():
     assert not valid_unit(unit, "search_lateral_v0", 4)
     assert not valid_unit(json.loads(json.dumps({**_unit(), "best_odour": {"policy": "straight"}})),
                           "search_lateral_v0", 4)  # fmt: skip
+    assert not valid_unit({**_unit(), "blind_ceiling": {"policy": "teacher", "success": 0.5}}, "search_lateral_v0", 4)
+    unit = _unit()
+    del unit["policies"]["upwind"]["calibration_success"]  # a unit of the benchmark before calibration scores
+    assert not valid_unit(unit, "search_lateral_v0", 4)
 
 
 def _damaged_map(tmp_path, **fields):

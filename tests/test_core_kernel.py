@@ -57,3 +57,37 @@ def test_the_compiled_step_leaves_the_last_observations_alone():
     kept = first.copy()
     out = core._step_compiled(np.zeros((2, 4, 3)), core.active)
     assert np.array_equal(first, kept) and out[0] is not first
+
+
+@pytest.mark.parametrize("statement", ["_step_numpy", "_step_compiled"])
+def test_the_memory_features_reset_at_a_detection_in_both_statements(statement):
+    """Robots walking upwind (wind model, offset 0) on the paper's plume detect often: after every step, in either
+    statement, the clock and the travel are 0 exactly where the new reading exceeds ``memory_threshold`` and
+    otherwise go on (the clock by ``step_duration`` to its cap, the travel by the move split along and across the
+    upwind read before it), the travel since the start never resets, and the trace is the exponential filter
+    of the readings; finished robots keep theirs."""
+    config = make_config("paper", action_model="wind", observations=["concentration", "since_detection", "travel",
+                                                                     "trace"], memory_threshold=0.5)  # fmt: skip
+    core = SearchCore(config, 16)
+    core.reset(seed=5)
+    actions = np.tile([0.0, -0.4], (16, 1, 1))  # offset 0 from upwind, a 0.3 m step
+    decay = np.exp(-config.step_duration / config.trace_tau)
+    detections = misses = 0
+    for _ in range(25):
+        act, pos, upwind = core.active.copy(), core.pos.copy(), np.arctan2(-core.wind[..., 1], -core.wind[..., 0])
+        since, travel, start, trace = core.since.copy(), core.travel.copy(), core.travel_start.copy(), core.trace.copy()
+        getattr(core, statement)(actions, act)
+        moved = core.pos - pos
+        split = np.stack([moved[..., 0] * np.cos(upwind) + moved[..., 1] * np.sin(upwind),
+                          moved[..., 1] * np.cos(upwind) - moved[..., 0] * np.sin(upwind)], -1)  # fmt: skip
+        hit = act & (core.reading > config.memory_threshold)
+        go_on = act & ~hit
+        detections, misses = detections + hit.sum(), misses + go_on.sum()
+        assert (core.since[hit] == 0.0).all() and (core.travel[hit] == 0.0).all()
+        assert np.allclose(core.since[go_on], np.minimum(since[go_on] + config.step_duration, config.memory_horizon))
+        assert np.allclose(core.travel[go_on], travel[go_on] + split[go_on])
+        assert np.allclose(core.travel_start[act], start[act] + split[act])
+        assert np.allclose(core.trace[act], decay * trace[act] + (1 - decay) * core.reading[act])
+        idle = ~act
+        assert (core.since[idle] == since[idle]).all() and (core.trace[idle] == trace[idle]).all()
+    assert detections >= 20 and misses >= 20, (detections, misses)

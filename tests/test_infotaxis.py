@@ -83,9 +83,9 @@ def test_compiled_scores_equal_their_numpy_statement():
     for space_aware in (False, True):
         info = Infotaxis(detection, (0.0, 10.0, 0.0, 6.0), 0.5, success_radius=1.5, space_aware=space_aware)
         info.reset(3, 2)
-        info.belief = rng.dirichlet(np.ones(60), (3, 1)).reshape(3, 1, 10, 6)
+        info.state.p = rng.dirichlet(np.ones(60), (3, 1)).reshape(3, 1, 10, 6)
         info.belief[1, 0, :3] = 0.0  # some impossible cells
-        info.found[2, 0, 1], info.found_at[2, 0, 1] = True, (2.0, 3.0)
+        info.state.found[2, 0, 1], info.state.found_at[2, 0, 1] = True, (2.0, 3.0)
         pos = rng.uniform([1, 1], [9, 5], (3, 2, 2))
         zero = np.zeros((3, 2))
         s = Sensed(zero, zero, np.zeros((3, 2, 2)), zero, pos, np.ones((3, 2), bool))
@@ -145,3 +145,50 @@ def test_every_task_has_its_stored_detection_map():
     for task in TASKS.values():
         for name in (task.name, task.test):
             assert stored_detection_map(make_config(name)).p_hit.shape[0] >= 1
+
+
+def test_a_stopped_robots_readings_leave_the_cooperative_belief_unchanged():
+    """Two robots share one belief over a 4 x 1 arena (cells x = 0.5 .. 3.5): robot 0 runs at x = 0.5 and misses;
+    robot 1 stopped at x = 3.5 (it found a source there). Whatever robot 1 reads, hit or miss, the belief is
+    robot 0's update alone, by hand: step 1 (nothing found yet when the likelihood is formed) cells 1, 2 take
+    the miss likelihoods 1 - 0.8 and 1 - 0.1; step 2 robot 0's hit chance carries the found source's plume,
+    w = 1 - (1 - w_cell)(1 - w_found) with w_found = 0.1 at its 3 m offset (the map's edge bin)."""
+    detection = DetectionMap(offset_table(0.8, 0.1)[None], (1.0,), 1.0, -2.0, -2.0, 1)
+    step1 = np.array([0.0, 0.2, 0.9, 0.0]) / 1.1
+    miss2 = np.array([0.0, 1 - 0.82, 1 - 0.19, 0.0])
+    step2 = step1 * miss2 / (step1 * miss2).sum()
+    beliefs = []
+    for robot1_reading in (0.0, 5.0):
+        info = Infotaxis(detection, (0.0, 4.0, 0.0, 1.0), 1.0, success_radius=0.1, cooperative=True)
+        info.reset(1, 2)
+        two = Sensed(np.array([[0.0, robot1_reading]]), np.zeros((1, 2)), np.zeros((1, 2, 2)), np.zeros((1, 2)),
+                     np.array([[[0.5, 0.5], [3.5, 0.5]]]), np.array([[True, False]]))  # fmt: skip
+        info.update(two)
+        assert np.allclose(info.belief[0, 0, :, 0], step1)
+        info.update(two)
+        assert np.allclose(info.belief[0, 0, :, 0], step2)
+        beliefs.append(info.belief.copy())
+    assert np.array_equal(*beliefs)
+
+
+def test_infotaxis_through_the_worlds_belief_moves_as_before_on_every_v0_task():
+    """The belief moved from infotaxis into ``odor_marl.world.belief``: plain and space-aware infotaxis give, bit
+    for bit, the trials they gave before (digests recorded with the old code)."""
+    import hashlib
+    import json
+    from pathlib import Path
+
+    from experiments.studies.benchmark import infotaxis_for
+    from odor_marl.world.tasks import task
+
+    golden = json.loads((Path(__file__).parent / "data" / "infotaxis_moves.json").read_text())["digests"]
+    for key, digest in golden.items():
+        name, variant = key.split(", ")
+        config = make_config(task(name).test)
+        detection = stored_detection_map(config)
+        policy = infotaxis_for(config, detection, detection.thresholds[1], variant == "space-aware")
+        trials = run_trials(policy, config, 6, 0, record=True)
+        h = hashlib.sha256()
+        for field in ("status", "steps", "path", "found_step"):
+            h.update(np.ascontiguousarray(getattr(trials, field)).tobytes())
+        assert h.hexdigest() == digest, key

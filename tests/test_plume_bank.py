@@ -99,7 +99,8 @@ def test_an_env_episode_from_the_bank_equals_the_live_one(bank):
 
 
 def test_the_bank_is_plain_npy_and_json(bank):
-    assert sorted(p.name for p in bank.iterdir()) == ["bank.json", "n_live.npy", "puffs.npy", "wind.npy"]
+    assert sorted(p.name for p in bank.iterdir()) == ["bank.json", "digests.npy", "n_live.npy", "puffs.npy",
+                                                      "wind.npy"]  # fmt: skip
     assert not [p for p in bank.parent.iterdir() if "partial" in p.name]
     meta = json.loads((bank / "bank.json").read_text())
     assert (meta["realisations"], meta["n_intervals"], meta["interval"], meta["first_seed"]) == (M, T, 1.0, 0)
@@ -276,6 +277,39 @@ def test_a_realisation_no_plume_could_hold_is_refused_when_first_replayed(bank, 
     replay.reset(seed=0)  # realisation 0 is whole
     with pytest.raises(ValueError, match=f"realisation 1 holds {problem}"):
         replay.reset(seed=1)
+
+
+@pytest.mark.parametrize("edit", ["rolled", "swapped", "nudged"])
+def test_a_realisation_moved_or_edited_is_refused_by_its_digest(bank, tmp_path, edit):
+    """Every array rolled by one realisation (digests too), two realisations swapped, or one puff moved by 1 mm:
+    physically plausible data that is not the plume of its seed."""
+    copy = _copy(bank, tmp_path)
+    names = ("puffs", "n_live", "wind", "digests") if edit == "rolled" else ("puffs", "n_live", "wind")
+    for name in names:
+        data = np.load(copy / f"{name}.npy")
+        axis = 0 if name in ("n_live", "digests") else 1
+        if edit == "rolled":
+            data = np.roll(data, 1, axis=axis)
+        elif edit == "swapped":
+            order = np.arange(M)
+            order[[1, 2]] = order[[2, 1]]
+            data = np.take(data, order, axis=axis)
+        elif name == "puffs":
+            data[0, 1, 4, 0] += 1e-3
+        np.save(copy / f"{name}.npy", data)
+    replay = BankPlume(_model(copy), 1)
+    if edit != "rolled":
+        replay.reset(seed=0)  # realisation 0 is untouched
+    with pytest.raises(ValueError, match="realisation 1 holds data that is not the plume of seed 1"):
+        replay.reset(seed=1)
+
+
+def test_a_bank_of_the_first_format_is_refused_naming_the_version(bank, tmp_path):
+    copy = _copy(bank, tmp_path)
+    meta = json.loads((copy / "bank.json").read_text())
+    (copy / "bank.json").write_text(json.dumps(meta | {"version": 1}))
+    with pytest.raises(ValueError, match="format version 1, not 2"):
+        BankPlume(_model(copy), 1)
 
 
 def test_a_second_writer_into_one_folder_is_refused_while_the_first_writes(tmp_path):

@@ -24,7 +24,7 @@ _METRICS = {"success": lambda m: m["success_rate"], "steps": lambda m: m["steps"
 LEARNED = ("supervised only", "supervised + RL", "RL only")
 #: The models that read no odour: the null models and the constant actions the blind ceiling searches over;
 #: every "..., odour-blind" twin counts as blind too.
-BLIND_MODELS = ("upwind", "straight", "blind levy", "blind direct")
+BLIND_MODELS = ("upwind", "straight", "blind levy", "blind direct", "blind wind")
 
 
 def over_seeds(values: list[float]) -> dict:
@@ -203,8 +203,9 @@ def markdown(summary: dict, tree: Tree, seeds: list[int], stacked: bool | None =
     c = summary["blind_ceiling"]
     lines += ["", f"**Blind ceiling**: {100 * c['rate']:.1f} % ({c['model']}; pooled Wilson 95 % CI "
               f"{100 * c['ci'][0]:.1f}-{100 * c['ci'][1]:.1f} %), the best odour-blind policy on these trials among "
-              f"Straight, Upwind, the best constant Levy and direct actions (chosen on {r.ceiling_trials} calibration "
-              f"trials) and every model with its readings masked; among the first four: {100 * c['named']['rate']:.1f} "
+              f"Straight, Upwind, the best constant Levy, direct and wind actions (chosen on {r.ceiling_trials} "
+              f"calibration trials) and every model with its readings masked; among the first five: "
+              f"{100 * c['named']['rate']:.1f} "
               f"% ({c['named']['model']}). A model uses odour when its difference without odour is > 0 at p < 0.05.",
               "", "## The paper's observations", "", "| observation | measured | statistic | verdict |",
               "|---|---|---|---|"]  # fmt: skip

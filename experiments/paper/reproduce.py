@@ -48,7 +48,7 @@ from odor_marl.world.config import SearchConfig, make_config
 from odor_marl.world.observations import feature_names, odour_columns
 
 #: What the evaluation stage tests besides the snapshots (part of its cache key): a change reruns it.
-EVALUATED = ["teacher", "upwind", "straight", "blind levy", "blind direct", "RL only",
+EVALUATED = ["teacher", "upwind", "straight", "blind levy", "blind direct", "blind wind", "RL only",
              "odour-blind: teacher, snapshot 0, final, RL only"]  # fmt: skip
 
 
@@ -171,7 +171,7 @@ def _evaluation(out: Path, base: dict, tree: Tree, train_env: SearchConfig, test
     # The blind ceiling's constant policies, chosen once per test env on its calibration trials (all seeds).
     blind = blind_policies(cached_blind_search(out.parent / "blind_search.json", test_env, r.ceiling_trials))
     policies = {"teacher": FuzzyLevyTaxis(), "upwind": Upwind(), "straight": Straight(),
-                "blind levy": blind["blind levy"], "blind direct": blind["blind direct"]}  # fmt: skip
+                **{name: blind[name] for name in ("blind levy", "blind direct", "blind wind")}}
     for ep in snapshot_episodes(t):
         policies[f"snapshot {ep}"] = ActorController(MCOTSK.load(out / "supervised_rl" / "snapshots" /
                                                                 f"actor_ep{ep:04d}.pt"))  # fmt: skip

@@ -4,18 +4,23 @@ task's blind ceiling.
 Per task (a *unit*, cached in ``out/tasks/NAME``), all on the task's test preset:
 
 1. **Calibration** (trials ``odor_marl.seeds.BENCHMARK_FIRST`` onwards, which no test uses): the blind
-   policies' grids, constant Levy (mu, alpha, beta) and direct (turn, step) actions, each candidate
-   scored on the same trials; surge-and-cast's parameters over ``experiments.tuning.SURGE_AXES``; and
-   infotaxis's detection threshold (plain and space-aware) among the thresholds of the task's stored
-   detection map. Each family keeps its best candidate.
-2. **Test** (trials 0, ..., test_trials - 1): Straight, Upwind, the best constant Levy and direct
-   policies (the **blind ceiling** is the best of these four on the test trials), the Fuzzy Levy Taxis
+   policies' grids, a constant action of each action model, Levy (mu, alpha, beta), direct (turn, step) and
+   wind (offset from upwind, step), each candidate scored on the same trials; surge-and-cast's parameters over
+   ``experiments.tuning.SURGE_AXES``; and infotaxis's detection threshold (plain and space-aware) among the
+   thresholds of the task's stored detection map. Each family keeps its best candidate. Then every policy
+   below and its masked twin on the same calibration trials: the **blind ceiling** is the blind policy
+   (Straight, Upwind, the three constants, every masked twin) best there, the **best odour-using baseline**
+   the odour-using one best there (first of ties in report order).
+2. **Test** (trials 0, ..., test_trials - 1): Straight, Upwind, the three constants, the Fuzzy Levy Taxis
    teacher, surge-and-cast (the fixed default and the tuned one), infotaxis and space-aware infotaxis,
    cooperative (one shared belief) on the multi-robot tasks; each policy again with its odour readings
    masked (``OdourBlind``): its **odour share** is its success minus the masked one's, with McNemar's
-   exact test on the paired trials. A policy *uses odour* when its share is > 0 at p < 0.05.
+   exact test on the paired trials. A policy *uses odour* when its share is > 0 at p < 0.05. The ceiling and
+   the best odour-using baseline report their test success; the highest of each kind on the test trials is
+   given beside them (a maximum over test trials is biased upwards: it does not judge).
 3. **Rules**: a task meets the suite's rules when its blind ceiling is <= ``ceiling_max`` and its best
-   odour-using baseline >= ``odour_min`` (the paper's task is a reference row and meets neither by design).
+   odour-using baseline >= ``odour_min`` on the test trials (the paper's task is a reference row and meets
+   neither by design).
 
 Every policy meets the same trials (common random numbers). Units run in turn or on Ray
 (``experiments.executor``) and give the same results either way.
@@ -38,9 +43,8 @@ from experiments.cache import cached_unit
 from experiments.executor import BACKENDS, run_units
 from experiments.judging import (
     BLIND,
-    blind_ceiling,
+    BlindGrids,
     blind_policies,
-    ceiling,
     masked,
     odour_share,
     search_blind,
@@ -69,15 +73,16 @@ SURGE = {"full": tuning.SURGE_AXES, "quick": ((0.1, 0.5), (1, 3), (3,), (0, 1), 
 
 @dataclass(frozen=True)
 class BenchmarkConfig:
-    """The tasks, the trials of each stage, the blind grids' sizes (``levy_steps`` per axis,
-    ``direct_turns`` x ``direct_steps``), surge-and-cast's grid ("full" or "quick"), the rules' bounds."""
+    """The tasks, the trials of each stage, the blind grids' sizes (``levy_steps`` per Levy axis, ``direct_turns``
+    x ``direct_steps`` for the direct and the wind model), surge-and-cast's grid ("full" or "quick"), the rules'
+    bounds."""
 
     tasks: tuple[str, ...] = tuple(TASKS)
     calibration_trials: int = 200
     test_trials: int = 500
-    levy_steps: int = 6
-    direct_turns: int = 15
-    direct_steps: int = 14
+    levy_steps: int = BlindGrids.levy_steps
+    direct_turns: int = BlindGrids.turns
+    direct_steps: int = BlindGrids.steps
     surge: str = "full"
     ceiling_max: float = 0.35
     odour_min: float = 0.65
@@ -109,7 +114,7 @@ def calibrate(config: SearchConfig, cfg: BenchmarkConfig, detection: DetectionMa
     """Stage 1: each family's best candidate on the calibration trials, with its calibration success."""
     n = cfg.calibration_trials
     plumes = list(record_batches(config, n, BENCHMARK_FIRST))
-    out = search_blind(config, n, cfg.levy_steps, cfg.direct_turns, cfg.direct_steps, plumes)
+    out = search_blind(config, n, BlindGrids(cfg.levy_steps, cfg.direct_turns, cfg.direct_steps), plumes)
     grid = tuning.surge_grid(SURGE[cfg.surge])
     params, rate = tuning.best(grid, tuning.score_grid(tuning.surge_cast, grid, config, n, BENCHMARK_FIRST, plumes))
     out["surge_cast (tuned)"] = {"params": params.tolist(), "calibration_success": rate, "candidates": len(grid)}
@@ -135,9 +140,11 @@ def policies_from(config: SearchConfig, tuned: dict, detection: DetectionMap) ->
                                                    True)}  # fmt: skip
 
 
-def judge(raw: dict[str, Trials], cfg: BenchmarkConfig) -> dict:
-    """Per policy: success (every source) and any-source success with Wilson intervals, steps, overhead and the
-    odour share against its masked twin; the blind ceiling and the rules."""
+def judge(raw: dict[str, Trials], calibration: dict[str, Trials], cfg: BenchmarkConfig) -> dict:
+    """Per policy: success (every source) and any-source success with Wilson intervals, steps, overhead, the
+    odour share against its masked twin and its calibration success; the blind ceiling and the best odour-using
+    baseline chosen on the calibration trials (``calibration``: every policy and twin there), the highest of
+    each kind on the test trials, and the rules."""
     rows = {}
     for name in POLICIES:
         t, blind = raw[name], raw[masked(name)]
@@ -149,13 +156,20 @@ def judge(raw: dict[str, Trials], cfg: BenchmarkConfig) -> dict:
             "steps_median": float(np.median(steps)) if steps.size else None,
             "overhead_median": float(np.median(t.overhead[t.success])) if steps.size else None,
             **odour_share(t.success, blind.success), "outcomes": t.success.astype(int).tolist(),
+            "calibration_success": float(calibration[name].success.mean()),
+            "masked_calibration_success": float(calibration[masked(name)].success.mean()),
         }  # fmt: skip
-    strict = blind_ceiling({m: t.success for m, t in raw.items()}, ODOUR, BLIND)
-    best = max(ODOUR, key=lambda m: rows[m]["success"])
-    rules = {"ceiling": strict["success"] <= cfg.ceiling_max, "odour": rows[best]["success"] >= cfg.odour_min}
-    named = ceiling({m: rows[m]["success"] for m in BLIND})
-    return {"policies": rows, "blind_ceiling": strict, "named_blind_ceiling": named,
-            "best_odour": {"policy": best, "success": rows[best]["success"]}, "rules": rules}  # fmt: skip
+    blind = [*BLIND, *(masked(m) for m in ODOUR)]
+
+    def pick(names: list[str], on: dict[str, Trials]) -> dict:
+        best = max(names, key=lambda m: float(on[m].success.mean()))  # the first of ties, in report order
+        return {"policy": best, "success": float(raw[best].success.mean()),
+                "calibration_success": float(calibration[best].success.mean())}  # fmt: skip
+
+    ceiling, best = pick(blind, calibration), pick(list(ODOUR), calibration)
+    rules = {"ceiling": ceiling["success"] <= cfg.ceiling_max, "odour": best["success"] >= cfg.odour_min}
+    return {"policies": rows, "blind_ceiling": ceiling, "highest_blind_on_test": pick(blind, raw),
+            "best_odour": best, "highest_odour_on_test": pick(list(ODOUR), raw), "rules": rules}  # fmt: skip
 
 
 def evaluate_task(spec: Task, config: SearchConfig, cfg: BenchmarkConfig, detection: DetectionMap,
@@ -166,9 +180,10 @@ def evaluate_task(spec: Task, config: SearchConfig, cfg: BenchmarkConfig, detect
     tuned = calibrate(config, cfg, detection)
     policies = policies_from(config, tuned, detection)
     everything = with_masked_twins(policies, config)
+    _, calibration = evaluate(everything, config, cfg.calibration_trials, BENCHMARK_FIRST, progress=False)
     _, raw = evaluate(everything, config, cfg.test_trials, 0, progress=False)
     unit = {"task": spec.name, "why": spec.why, "reference": spec.reference, "n_robots": config.n_robots,
-            "n_sources": config.plume.n_sources, "tuned": tuned, **judge(raw, cfg),
+            "n_sources": config.plume.n_sources, "tuned": tuned, **judge(raw, calibration, cfg),
             "seconds": time.perf_counter() - began}  # fmt: skip
     if picture is not None:
         best = unit["best_odour"]["policy"]
@@ -196,12 +211,14 @@ def valid_unit(unit: dict, name: str, trials: int) -> bool:
     another task's copied over it) is computed again."""
     if unit["task"] != name or unit["best_odour"]["policy"] not in ODOUR:
         return False
+    if unit["blind_ceiling"]["policy"] not in (*BLIND, *(masked(m) for m in ODOUR)):
+        return False
     for policy in POLICIES:
         row = unit["policies"][policy]
         wins = np.asarray(row["outcomes"], dtype=float)
         if wins.shape != (trials,) or not np.isin(wins, (0.0, 1.0)).all() or float(row["success"]) != wins.mean():
             return False
-        if not 0.0 <= float(row["any_source"]) <= 1.0:
+        if not all(0.0 <= float(row.get(k, -1.0)) <= 1.0 for k in ("any_source", "calibration_success")):
             return False
     return 0.0 <= float(unit["blind_ceiling"]["success"]) <= 1.0
 

@@ -32,20 +32,22 @@ def _p(p: float) -> str:
 
 
 def summary_table(result: dict) -> str:
-    """One row per task: its blind ceiling, its best odour-using baseline and whether it meets the rules."""
+    """One row per task: its blind ceiling and its best odour-using baseline (each chosen on the calibration
+    trials, scored on the test trials), the highest of each kind on the test trials, and the rules."""
     cfg = result["config"]
-    lines = [f"| task | robots / sources | blind ceiling (<= {_pct(cfg['ceiling_max'])}) | of the four named blind "
-             f"policies | best odour-using baseline (>= {_pct(cfg['odour_min'])}) | its odour share | rules met |",
-             "|---|---|---|---|---|---|---|"]  # fmt: skip
+    lines = [f"| task | robots / sources | blind ceiling (<= {_pct(cfg['ceiling_max'])}) | highest blind on test | "
+             f"best odour-using baseline (>= {_pct(cfg['odour_min'])}) | its odour share | highest odour-using on "
+             "test | rules met |", "|---|---|---|---|---|---|---|---|"]  # fmt: skip
     for name, unit in result["tasks"].items():
-        ceiling, named, best = unit["blind_ceiling"], unit["named_blind_ceiling"], unit["best_odour"]
+        ceiling, best = unit["blind_ceiling"], unit["best_odour"]
+        top, top_odour = unit["highest_blind_on_test"], unit["highest_odour_on_test"]
         row = unit["policies"][best["policy"]]
         met = "reference" if unit["reference"] else ("yes" if all(unit["rules"].values()) else
                                                      "no: " + ", ".join(k for k, v in unit["rules"].items() if not v))
         lines.append(f"| `{name}` | {unit['n_robots']} / {unit['n_sources']} | {_pct(ceiling['success'])} "
-                     f"({ceiling['policy']}) | {_pct(named['success'])} ({named['policy']}) | {_pct(best['success'])} "
+                     f"({ceiling['policy']}) | {_pct(top['success'])} ({top['policy']}) | {_pct(best['success'])} "
                      f"({best['policy']}) | {100 * row['odour_share']:+.1f} points (p = {_p(row['odour_share_p'])}) | "
-                     f"{met} |")  # fmt: skip
+                     f"{_pct(top_odour['success'])} ({top_odour['policy']}) | {met} |")  # fmt: skip
     return "\n".join(lines)
 
 
@@ -53,12 +55,13 @@ def task_table(unit: dict) -> str:
     """Every policy of one task: success (Wilson 95 % CI), any-source success for several sources, median steps
     and overhead of the successes, the odour share (masked success, difference, McNemar p)."""
     several = unit["n_sources"] > 1
-    head = "| policy | success (95 % CI) |" + (" any source (95 % CI) |" if several else "")
+    head = "| policy | calibration | success (95 % CI) |" + (" any source (95 % CI) |" if several else "")
     head += (" median steps | median overhead | masked success | odour share (points, 95 % CI) | McNemar p |"
              " uses odour |")
     lines = [head, "|" + "---|" * (head.count("|") - 1)]
     for name, r in unit["policies"].items():  # in the benchmark's order: the blind policies, then the odour ones
-        cells = [f"{name}{' (blind)' if name in BLIND else ''}", f"{_pct(r['success'])} ({_ci(r['success_ci'])})"]
+        cells = [f"{name}{' (blind)' if name in BLIND else ''}", _pct(r["calibration_success"]),
+                 f"{_pct(r['success'])} ({_ci(r['success_ci'])})"]
         if several:
             cells.append(f"{_pct(r['any_source'])} ({_ci(r['any_source_ci'])})")
         cells += ["-" if r["steps_median"] is None else f"{r['steps_median']:.0f}",
@@ -76,11 +79,14 @@ def tuned_line(unit: dict) -> str:
     t = unit["tuned"]
     mu, alpha, beta = t["blind levy"]["params"]
     turn, step = t["blind direct"]["params"]
+    offset, wind_step = t["blind wind"]["params"]
     thr, surge, sweep, growth, angle = t["surge_cast (tuned)"]["params"]
     return (f"Calibration chose: blind Levy mu {mu:.2f}, alpha {alpha:.2f}, beta {beta:.2f} "
             f"({_pct(t['blind levy']['calibration_success'])} of {t['blind levy']['candidates']} candidates' best); "
             f"blind direct turn {np.degrees(turn):.0f} deg, step {step:.2f} m "
             f"({_pct(t['blind direct']['calibration_success'])}, {t['blind direct']['candidates']} candidates); "
+            f"blind wind {np.degrees(offset):.0f} deg off upwind, step {wind_step:.2f} m "
+            f"({_pct(t['blind wind']['calibration_success'])}, {t['blind wind']['candidates']} candidates); "
             f"surge-and-cast threshold {thr:g}, {surge:.0f} surge steps, sweeps of {sweep:.0f} steps growing by "
             f"{growth:.0f}, cast {np.degrees(angle):.0f} deg off upwind "
             f"({_pct(t['surge_cast (tuned)']['calibration_success'])}, {t['surge_cast (tuned)']['candidates']} "
@@ -96,9 +102,11 @@ def markdown(result: dict) -> str:
         "",
         f"{cfg['test_trials']} test trials per task (trials 0-{cfg['test_trials'] - 1} of each task's test preset; "
         "common random numbers); the blind policies and the tuned baselines chosen on "
-        f"{cfg['calibration_trials']} calibration trials that no test uses. Blind ceiling: the best odour-blind "
-        f"policy on the test trials, among {', '.join(BLIND)} (the four named) and every odour-using baseline with "
-        "its readings masked (a masked policy with memory, e.g. a zigzag, is odour-blind too). Odour share: success "
+        f"{cfg['calibration_trials']} calibration trials that no test uses. Blind ceiling: the odour-blind policy "
+        f"best on those calibration trials, among {', '.join(BLIND)} and every odour-using baseline with its "
+        "readings masked (a masked policy with memory, e.g. a zigzag, is odour-blind too), and its success on the "
+        "test trials; the best odour-using baseline is chosen the same way; the highest of each kind on the test "
+        "trials is given beside them, a maximum over test trials, biased upwards. Odour share: success "
         "minus the same policy with its readings masked, McNemar's exact test on the paired trials; a policy uses "
         "odour when the share is > 0 at p < 0.05. Any source: at least one source found (several sources).",
         "",

@@ -15,24 +15,26 @@ Layout of a bank folder (W: the most live puffs of any snapshot, T + 1 snapshots
 - ``puffs.npy``: (5, M, T + 1, W) float64, x, y, z (m), r^2 (m^2) and source index of the puff slots,
 - ``n_live.npy``: (M, T + 1) int64, live puffs (the first n_live slots of a snapshot are live),
 - ``wind.npy``: (2, M, T + 1, n_x + 2, n_y + 2) float64, u and v (m/s) on the wind grid with its ghost ring,
+- ``digests.npy``: (M, 16) uint8, each realisation's BLAKE2b digest of its seed and its three slices
+  (``realisation_digest``): a realisation moved to another index (the arrays rolled or reordered) or edited
+  is refused when first replayed,
 - ``bank.json``: the plume config, M, T, the interval (s), first_seed, W and the format version.
 """
 
 from __future__ import annotations
 
-import contextlib
-import fcntl
+import hashlib
 import os
 import shutil
 import warnings
-from collections.abc import Iterator, Sequence
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 from tqdm.auto import tqdm
 
 from odor_marl.checks import check_int, check_number
-from odor_marl.io import read_json, write_json
+from odor_marl.io import read_json, write_json, writer_lock
 from odor_marl.plume.config import PlumeConfig, bank_folder, steps
 from odor_marl.plume.filament import MAX_SEED, FilamentPlume, PuffQueries, world_seeds
 from odor_marl.plume.puffs import PuffSet
@@ -40,12 +42,13 @@ from odor_marl.plume.recorded import RecordedPlume
 from odor_marl.plume.wind import WindField
 
 FORMAT = "odor_marl.plume_bank"
-VERSION = 1
+VERSION = 2  # 2: per-realisation digests
 #: Fields that only scale or truncate the queries: the stored states do not depend on them, so a bank
 #: serves every value (the replay answers with the requesting config's).
 QUERY_FIELDS = ("model", "sensor_scale", "conc_cutoff", "puff_mol_amount")
 _ARRAYS = ("puffs", "n_live", "wind")
 _DTYPES = {"puffs": np.float64, "n_live": np.int64, "wind": np.float64}  # the three arrays, written and read
+_DIGEST_BYTES = 16
 _R_SQ = 3  # row of r^2 in the puff block
 #: The largest ``bank.json`` / ``job.json`` read (bytes): metadata, never data.
 MAX_META_BYTES = 1 << 20
@@ -91,28 +94,11 @@ def write_bank(path: str | Path, config: PlumeConfig, realisations: int, n_inter
            "realisations": int(realisations), "n_intervals": int(n_intervals), "interval": float(interval),
            "first_seed": int(first_seed), "batch_size": int(batch_size)}  # fmt: skip
     path.parent.mkdir(parents=True, exist_ok=True)
-    with _writer_lock(path):
+    with writer_lock(path):
         if path.exists():  # finished by another writer while this one waited for nothing: still refused
             raise ValueError(f"{path} exists; remove it or choose another folder")
         _write(path, config, job, progress)
     return path
-
-
-@contextlib.contextmanager
-def _writer_lock(path: Path) -> Iterator[None]:
-    """Hold ``.NAME.lock`` beside ``path`` (an advisory ``flock``) while one writer works; a second writer into
-    the same folder is refused at once instead of mixing its realisations into the first's."""
-    lock = path.with_name(f".{path.name}.lock")
-    with open(lock, "a") as handle:
-        try:
-            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            raise ValueError(f"{path} is being written by another process ({lock} is locked)") from None
-        try:
-            yield
-        finally:
-            lock.unlink(missing_ok=True)
-            fcntl.flock(handle, fcntl.LOCK_UN)
 
 
 def _write(path: Path, config: PlumeConfig, job: dict, progress: bool) -> None:
@@ -135,7 +121,7 @@ def _write(path: Path, config: PlumeConfig, job: dict, progress: bool) -> None:
                 if not _batch_done(tmp, lo):
                     _write_batch(tmp, lo, config, np.arange(first_seed + lo, first_seed + hi), n_intervals, interval)
                 bar.update(hi - lo)
-        width = _merge(tmp, config, starts, realisations, n_intervals)
+        width = _merge(tmp, config, starts, realisations, n_intervals, first_seed)
         meta = {k: v for k, v in job.items() if k != "batch_size"} | {"width": width}
         write_json(tmp / "bank.json", meta)
     for stale in [*tmp.glob("batch-*.npy"), tmp / "job.json", tmp / MARKER]:
@@ -196,8 +182,10 @@ def _padded_puffs(shape: tuple[int, ...], config: PlumeConfig) -> np.ndarray:
     return puffs
 
 
-def _merge(folder: Path, config: PlumeConfig, starts: range, realisations: int, n_intervals: int) -> int:
-    """Copy the batch files into the bank's three arrays (written through memory maps); returns W."""
+def _merge(folder: Path, config: PlumeConfig, starts: range, realisations: int, n_intervals: int,
+           first_seed: int) -> int:  # fmt: skip
+    """Copy the batch files into the bank's three arrays (written through memory maps) and write each
+    realisation's digest; returns W."""
     batches = [{name: np.load(_batch_file(folder, lo, name), mmap_mode="r", allow_pickle=False) for name in _ARRAYS}
                for lo in starts]  # fmt: skip
     width = max(b["puffs"].shape[-1] for b in batches)
@@ -212,9 +200,22 @@ def _merge(folder: Path, config: PlumeConfig, starts: range, realisations: int, 
         out["puffs"][:, lo:hi, :, w:] = _padded_puffs((5, 1, 1, width - w), config)
         out["n_live"][lo:hi] = b["n_live"]
         out["wind"][:, lo:hi] = b["wind"]
-    for array in out.values():
+    digests = np.lib.format.open_memmap(folder / "digests.npy", mode="w+", dtype=np.uint8,
+                                        shape=(realisations, _DIGEST_BYTES))  # fmt: skip
+    for r in range(realisations):
+        digests[r] = realisation_digest(first_seed + r, out["puffs"], out["n_live"], out["wind"], r)
+    for array in (*out.values(), digests):
         array.flush()
     return width
+
+
+def realisation_digest(seed: int, puffs: np.ndarray, n_live: np.ndarray, wind: np.ndarray, r: int) -> np.ndarray:
+    """(16,) uint8: BLAKE2b of the plume seed (int64) and realisation ``r``'s puff, live-count and wind slices
+    (their bytes as stored, little-endian on x86-64), so a realisation is tied to its seed."""
+    h = hashlib.blake2b(np.int64(seed).tobytes(), digest_size=_DIGEST_BYTES)
+    for part in (puffs[:, r], n_live[r], wind[:, r]):
+        h.update(np.ascontiguousarray(part).data)
+    return np.frombuffer(h.digest(), dtype=np.uint8)
 
 
 class Bank:
@@ -245,7 +246,8 @@ class Bank:
         self.interval, self.first_seed = float(meta["interval"]), int(meta["first_seed"])
         nx, ny = self.config.wind_grid
         m, t = self.realisations, self.n_intervals + 1
-        shapes = {"puffs": (5, m, t, meta["width"]), "n_live": (m, t), "wind": (2, m, t, nx + 2, ny + 2)}
+        shapes = {"puffs": (5, m, t, meta["width"]), "n_live": (m, t), "wind": (2, m, t, nx + 2, ny + 2),
+                  "digests": (m, _DIGEST_BYTES)}  # fmt: skip
         for name, shape in shapes.items():
             file = self.path / f"{name}.npy"
             if not file.is_file():  # a link is followed: to a device or a FIFO it is refused
@@ -254,9 +256,10 @@ class Bank:
                 array = np.load(file, mmap_mode="r", allow_pickle=False)
             except (OSError, ValueError) as err:
                 raise ValueError(f"{file} is unreadable ({err})") from None
-            if array.shape != shape or array.dtype != _DTYPES[name]:
+            dtype = _DTYPES.get(name, np.uint8)
+            if array.shape != shape or array.dtype != dtype:
                 raise ValueError(f"{file} holds {array.dtype} {array.shape}, bank.json says "
-                                 f"{np.dtype(_DTYPES[name])} {shape}")  # fmt: skip
+                                 f"{np.dtype(dtype)} {shape}")  # fmt: skip
             setattr(self, name, np.asarray(array))  # a plain ndarray view: fancy indexing copies out rows
         live = self.n_live
         if live.min() < 0 or live.max() > meta["width"]:
@@ -355,14 +358,16 @@ class BankPlume(PuffQueries):
     def _check(self, realisations: np.ndarray) -> None:
         """Refuse a realisation that no plume of this config could hold, checked whole (every snapshot) the first
         time a world replays it, so the steps copy without checking: non-finite states, a wind faster than ten
-        times the config's ``max_wind_speed``, a live puff outside the arena, a negative r^2, or a source index
-        that is not one of the config's sources."""
+        times the config's ``max_wind_speed``, a live puff outside the arena, a negative r^2, a source index
+        that is not one of the config's sources, or a digest that is not this realisation's (moved or edited)."""
         cfg = self.config
         wind_limit = 10.0 * max(cfg.max_wind_speed, 1.0)
         for r in np.unique(realisations[~self._checked[realisations]]):
             puffs, wind = self.bank.puffs[:, r], self.bank.wind[:, r]  # (5, T + 1, W), (2, T + 1, n_x + 2, n_y + 2)
             live = np.arange(puffs.shape[2]) < self.bank.n_live[r][:, None]  # (T + 1, W)
             x, y, _, r_sq, source = (field[live] for field in puffs)
+            digest = realisation_digest(self.bank.first_seed + int(r), self.bank.puffs, self.bank.n_live,
+                                        self.bank.wind, int(r))  # fmt: skip
             problems = {
                 "non-finite states": not (np.isfinite(puffs[: _R_SQ + 1]).all() and np.isfinite(wind).all()),
                 f"a wind above {wind_limit:.3g} m/s": bool(np.abs(wind).max(initial=0.0) > wind_limit),
@@ -371,6 +376,8 @@ class BankPlume(PuffQueries):
                 "a negative puff r^2": bool((r_sq < 0).any()),
                 f"a source index outside 0..{cfg.n_sources - 1}": bool(((source != np.round(source)) | (source < 0)
                                                                         | (source >= cfg.n_sources)).any()),
+                f"data that is not the plume of seed {self.bank.first_seed + int(r)} (its digest differs: "
+                "realisations moved or edited)": not np.array_equal(digest, self.bank.digests[r]),
             }  # fmt: skip
             for problem, found in problems.items():
                 if found:

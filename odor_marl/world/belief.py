@@ -1,0 +1,158 @@
+"""The Bayesian belief over the source position that infotaxis keeps (Vergassola, Villermaux & Shraiman 2007), and
+a few numbers that summarise it in a robot's frame.
+
+The belief P is a posterior over the source position on a grid of ``cell`` m over the arena, uniform at the
+start, one per world and *group* (the whole team when ``cooperative``, else each robot alone). After each step
+it is multiplied by the likelihood of what every running robot of the group sensed at its position r: a hit
+(reading above ``threshold``) with probability w(r - r0), or a miss with 1 - w, w being the task's
+``DetectionMap``; cells within ``success_radius`` of a running robot are set to 0 (the source would have been
+found), and P is normalised. A robot that has stopped inside the arena found a source (the env stops robots
+only there, at the arena's edge or at the step limit): that source is known, its cells are set aside, and its
+own plume no longer counts as evidence for the others, w -> 1 - (1 - w)(1 - w_found). A stopped robot's
+readings are not used.
+
+``features`` summarises the belief for each robot in its own frame (``BELIEF_FEATURES``): the entropy (bits), the
+posterior mean's offset along and left of the heading (m), the spread (m), the belief mass ahead, left, behind
+and right (quarter planes around the heading), and the chance of a hit where the robot stands. These describe
+the belief; they leave the decision (which infotaxis takes by scoring moves) to whoever reads them.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from odor_marl.world.detection import DetectionMap
+
+#: The belief summary's numbers, in order (``Belief.features``).
+BELIEF_FEATURES = ("belief_entropy", "belief_along", "belief_left", "belief_spread", "mass_ahead", "mass_left",
+                   "mass_behind", "mass_right", "p_hit_here")  # fmt: skip
+
+
+class Belief:
+    """``likelihood``: the task's ``DetectionMap``; ``area``: (x_min, x_max, y_min, y_max) of the arena (m);
+    ``cell``: the grid's cell (m; the map's by default). State after ``reset``: ``p`` (B, G, nx, ny), the found
+    sources ``found`` (B, G, N_g) and where ``found_at`` (B, G, N_g, 2)."""
+
+    def __init__(self, likelihood: DetectionMap, area: tuple[float, float, float, float], threshold: float,
+                 success_radius: float = 2.0, cell: float | None = None, cooperative: bool = True) -> None:  # fmt: skip
+        self.map, self.threshold = likelihood, float(threshold)
+        self.table = likelihood.table(self.threshold)  # in [EPS, 1 - EPS]: both logarithms finite
+        self.cell = likelihood.cell if cell is None else float(cell)
+        self.x_min, self.x_max, self.y_min, self.y_max = area
+        self.radius, self.cooperative = success_radius, cooperative
+        self.xs = np.arange(self.x_min + self.cell / 2, self.x_max, self.cell)  # cell centres (m)
+        self.ys = np.arange(self.y_min + self.cell / 2, self.y_max, self.cell)
+
+    def reset(self, batch_size: int, n_robots: int) -> None:
+        """A uniform belief per world and group, nothing found."""
+        groups = 1 if self.cooperative else n_robots
+        cells = (len(self.xs), len(self.ys))
+        self.p = np.full((batch_size, groups, *cells), 1.0 / (cells[0] * cells[1]))  # (B, G, nx, ny)
+        members = n_robots if self.cooperative else 1
+        self.found_at = np.zeros((batch_size, groups, members, 2))  # where each robot of a group found a source
+        self.found = np.zeros((batch_size, groups, members), dtype=bool)
+
+    def group(self, values: np.ndarray) -> np.ndarray:
+        """(B, N, ...) per robot -> (B, G, N_g, ...) per group (G = 1, or N groups of one)."""
+        b, n = values.shape[:2]
+        return values.reshape(b, 1, n, *values.shape[2:]) if self.cooperative else values[:, :, None]
+
+    def window(self, pos: np.ndarray) -> np.ndarray:
+        """(..., 2) positions -> (..., nx, ny): w(r - r0) for every cell r0."""
+        dx = pos[..., 0, None] - self.xs
+        dy = pos[..., 1, None] - self.ys
+        i, j = self.map.bins(dx, dy)
+        return self.table[i[..., :, None], j[..., None, :]]
+
+    def disc(self, pos: np.ndarray) -> np.ndarray:
+        """(..., 2) positions -> (..., nx, ny) bool: cells within the success radius."""
+        dx = pos[..., 0, None, None] - self.xs[:, None]
+        dy = pos[..., 1, None, None] - self.ys[None, :]
+        return dx * dx + dy * dy <= self.radius**2
+
+    def restart(self, worlds: np.ndarray) -> None:
+        """Worlds ``worlds`` (indices) back to a uniform belief with nothing found; the others go on."""
+        self.p[worlds] = 1.0 / (len(self.xs) * len(self.ys))
+        self.found[worlds], self.found_at[worlds] = False, 0.0
+
+    def found_factor(self, pos: np.ndarray, found: np.ndarray | None = None,
+                     found_at: np.ndarray | None = None) -> np.ndarray:  # fmt: skip
+        """(B, G, K, 2) positions -> (B, G, K): the chance of no hit there from the group's found sources
+        (``found``, ``found_at``: those of the worlds ``pos`` is for; all worlds' by default)."""
+        found = self.found if found is None else found
+        found_at = self.found_at if found_at is None else found_at
+        if not found.any():
+            return np.ones(pos.shape[:-1])
+        off = pos[:, :, :, None, :] - found_at[:, :, None]  # (B, G, K, Ng, 2)
+        w = np.where(found[:, :, None], self.map.at(off[..., 0], off[..., 1], self.threshold), 0.0)
+        return np.prod(1 - w, axis=-1)
+
+    def update(self, position: np.ndarray, running: np.ndarray, hit: np.ndarray,
+               worlds: np.ndarray | None = None) -> None:  # fmt: skip
+        """Bayes' rule with every running robot's reading at its position (``position`` (B, N, 2) m, ``running``
+        and ``hit`` (B, N) bool); robots stopped inside the arena become found sources. ``worlds``: only
+        these worlds' beliefs (the arrays still hold every world)."""
+        rows = slice(None) if worlds is None else np.asarray(worlds, dtype=np.int64)
+        pos, running, hit = self.group(position[rows]), self.group(running[rows]), self.group(hit[rows])
+        found, found_at = self.found[rows], self.found_at[rows]  # (B', G, Ng), (B', G, Ng, 2)
+        miss = self.found_factor(pos, found, found_at)
+        w = 1 - (1 - self.window(pos)) * miss[..., None, None]  # (B', G, Ng, nx, ny)
+        like = np.where(hit[..., None, None], w, 1 - w)
+        like = np.where(running[..., None, None], like, 1.0)
+        inside = ((pos[..., 0] >= self.x_min) & (pos[..., 0] <= self.x_max) & (pos[..., 1] >= self.y_min)
+                  & (pos[..., 1] <= self.y_max))  # fmt: skip
+        newly = ~running & inside & ~found  # stopped inside the arena: at a source
+        found_at = np.where(newly[..., None], pos, found_at)
+        found = found | newly
+        # No source left within reach of a running robot (it would have stopped), nor at a found one
+        # (each source is found once).
+        checked = (self.disc(pos) & (running | found)[..., None, None]).any(axis=2)
+        p = self.p[rows]
+        post = np.where(checked, 0.0, p * like.prod(axis=2))
+        total = post.sum(axis=(2, 3), keepdims=True)
+        p = np.where(total > 0, post / np.where(total > 0, total, 1.0), p)
+        if worlds is None:
+            self.p, self.found, self.found_at = p, found, found_at
+        else:
+            self.p[rows], self.found[rows], self.found_at[rows] = p, found, found_at
+
+    def span(self) -> float:
+        """The arena's diagonal (m): the bound of every offset and spread ``features`` gives."""
+        return float(np.hypot(self.x_max - self.x_min, self.y_max - self.y_min))
+
+    def features(self, position: np.ndarray, heading: np.ndarray) -> np.ndarray:
+        """(B, N, 9) the ``BELIEF_FEATURES`` of each robot's group belief, at its ``position`` (B, N, 2) m and
+        ``heading`` (B, N) rad; every number finite and within ``feature_bounds``."""
+        b, n = heading.shape
+        rows = np.zeros((b, n), dtype=np.int64) if self.cooperative else np.broadcast_to(np.arange(n), (b, n))
+        mine = self.p[np.arange(b)[:, None], rows]  # (B, N, nx, ny): robot i reads group 0, or its own
+        with np.errstate(divide="ignore", invalid="ignore"):
+            bits = -np.where(mine > 0, mine * np.log2(mine), 0.0).sum(axis=(2, 3))
+        gx, gy = np.meshgrid(self.xs, self.ys, indexing="ij")  # (nx, ny) cell centres
+        mean = np.stack([(mine * gx).sum(axis=(2, 3)), (mine * gy).sum(axis=(2, 3))], -1)  # (B, N, 2)
+        square = (gx - mean[..., 0, None, None]) ** 2 + (gy - mean[..., 1, None, None]) ** 2  # (B, N, nx, ny) m^2
+        spread = np.sqrt((mine * square).sum(axis=(2, 3)))
+        c, s = np.cos(heading), np.sin(heading)
+        off = mean - position
+        along, left = c * off[..., 0] + s * off[..., 1], -s * off[..., 0] + c * off[..., 1]
+        dx, dy = gx - position[..., 0, None, None], gy - position[..., 1, None, None]  # (B, N, nx, ny)
+        angle = np.arctan2(-s[..., None, None] * dx + c[..., None, None] * dy, c[..., None, None] * dx
+                           + s[..., None, None] * dy)  # fmt: skip
+        quarter = np.floor((angle + np.pi / 4) / (np.pi / 2)).astype(np.int64) % 4  # 0 ahead, 1 left, 2 behind, 3 right
+        mass = np.stack([np.where(quarter == q, mine, 0.0).sum(axis=(2, 3)) for q in range(4)], -1)
+        pos = self.group(position)
+        w = 1 - (1 - self.window(pos)) * self.found_factor(pos)[..., None, None]  # (B, G, Ng, nx, ny)
+        p_hit = (self.p[:, :, None] * w).sum(axis=(3, 4))  # (B, G, Ng)
+        p_hit = p_hit.reshape(b, n) if self.cooperative else p_hit[:, :, 0]
+        out = np.concatenate([bits[..., None], along[..., None], left[..., None], spread[..., None], mass,
+                              p_hit[..., None]], -1)  # fmt: skip
+        low, high = self.feature_bounds()
+        return np.clip(out, low, high)
+
+    def feature_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """(low, high) of ``features``: entropy in [0, log2(cells)] bits, offsets in [-span, span] m, spread in
+        [0, span] m, masses and the hit chance in [0, 1]."""
+        span, bits = self.span(), float(np.log2(len(self.xs) * len(self.ys)))
+        low = np.array([0.0, -span, -span, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+        high = np.array([bits, span, span, span, 1.0, 1.0, 1.0, 1.0, 1.0])
+        return low, high

@@ -1,0 +1,54 @@
+"""The world's belief over the source position: its summary features on hand-made beliefs, worked out by hand."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from odor_marl.world.belief import BELIEF_FEATURES, Belief
+from odor_marl.world.detection import DetectionMap
+
+
+def _belief(cooperative: bool = False) -> Belief:
+    """A 4 x 2 arena of 1 m cells (centres x = 0.5 .. 3.5, y = 0.5, 1.5); P(hit) 0.8 within 1 m along the row of
+    the source, 0.1 elsewhere (offsets -2..2 m)."""
+    table = np.full((5, 5), 0.1)
+    table[1:4, 2] = 0.8
+    return Belief(DetectionMap(table[None], (1.0,), 1.0, -2.0, -2.0, 1), (0.0, 4.0, 0.0, 2.0), 1.0,
+                  success_radius=0.1, cooperative=cooperative)  # fmt: skip
+
+
+def test_belief_features_on_hand_made_beliefs():
+    """Robot 0 at (2.5, 0.5) facing +x, its belief split between cells (3.5, 0.5) and (0.5, 0.5): 1 bit, the mean
+    (2.0, 0.5) 0.5 m behind it, spread 1.5 m, half the mass ahead and half behind, a hit here with chance
+    0.5 x 0.8 + 0.5 x 0.1. Robot 1 at (0.5, 0.5) facing +y, all its belief at (3.5, 1.5): 0 bits, the mean 1 m
+    ahead and 3 m to its right, no spread, all the mass on its right, a hit here with chance 0.1."""
+    belief = _belief()
+    belief.reset(1, 2)
+    belief.p[:] = 0.0
+    belief.p[0, 0, 3, 0] = belief.p[0, 0, 0, 0] = 0.5
+    belief.p[0, 1, 3, 1] = 1.0
+    out = belief.features(np.array([[[2.5, 0.5], [0.5, 0.5]]]), np.array([[0.0, np.pi / 2]]))
+    assert out.shape == (1, 2, len(BELIEF_FEATURES))
+    expected = [[1.0, -0.5, 0.0, 1.5, 0.5, 0.0, 0.5, 0.0, 0.45],
+                [0.0, 1.0, -3.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.1]]  # fmt: skip
+    assert np.allclose(out[0], expected)
+
+
+def test_a_team_reads_one_belief_and_the_features_stay_in_their_bounds():
+    belief = _belief(cooperative=True)
+    belief.reset(3, 2)
+    rng = np.random.default_rng(0)
+    for _ in range(4):
+        pos = np.stack([rng.uniform(0, 4, (3, 2)), rng.uniform(0, 2, (3, 2))], -1)
+        belief.update(pos, np.ones((3, 2), bool), rng.random((3, 2)) < 0.4)
+    pos = np.stack([rng.uniform(0, 4, (3, 2)), rng.uniform(0, 2, (3, 2))], -1)
+    heading = rng.uniform(-np.pi, np.pi, (3, 2))
+    out = belief.features(pos, heading)
+    low, high = belief.feature_bounds()
+    assert np.isfinite(out).all() and (out >= low).all() and (out <= high).all()
+    assert np.allclose(out[..., 4:8].sum(-1), 1.0)  # the four quarters hold all the mass
+    assert out[..., 0] == pytest.approx(out[..., 0][:, :1].repeat(2, 1))  # both robots read the team's belief
+    uniform = _belief(cooperative=True)
+    uniform.reset(1, 1)
+    assert uniform.features(np.array([[[2.0, 1.0]]]), np.zeros((1, 1)))[0, 0, 0] == pytest.approx(3.0)  # log2 8
