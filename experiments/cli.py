@@ -163,7 +163,7 @@ def _study_parsers(sub) -> None:
                            help="run the units in turn or on Ray, same results (default: sequential)")  # fmt: skip
             p.add_argument("--address", default=None, help="a Ray cluster's address (default: ray.init() here)")
         for flag, text in study.options:
-            p.add_argument(flag, default=None, metavar="DIR", help=text)
+            p.add_argument(flag, default=None, metavar=flag.strip("-").upper(), help=text)
         p.add_argument("--overwrite", action="store_true", help="run into a folder made with other settings, "
                        "replacing the results they change")  # fmt: skip
         _config_options(p, None, study.settings)

@@ -9,9 +9,9 @@
   as blind policies too (a masked policy with memory, e.g. a zigzag, is still odour-blind). The benchmark's
   **blind ceiling** is the blind policy best on its calibration trials, reported on the test trials; the
   other reports give the best blind policy on the trials they evaluate.
-* A policy's **odour share**: its success minus the success of the same policy with its odour readings
-  masked (``OdourBlind``), on the same trials, with McNemar's exact test; a policy *uses odour* only
-  when the share is > 0 at p < 0.05.
+* A policy's **odour share** (``odor_marl.evaluation.monte_carlo.odour_share``): its success minus the success
+  of the same policy with its odour readings masked (``OdourBlind``), on the same trials, with McNemar's exact
+  test; a policy *uses odour* only when the share is > 0 at p < 0.05.
 """
 
 from __future__ import annotations
@@ -26,7 +26,7 @@ from baselines import Straight, Upwind
 from experiments import tuning
 from experiments.cache import cached_json
 from odor_marl.evaluation.controller import Controller, OdourBlind
-from odor_marl.evaluation.monte_carlo import mcnemar, record_batches
+from odor_marl.evaluation.monte_carlo import odour_share, record_batches
 from odor_marl.seeds import BENCHMARK_FIRST
 from odor_marl.world.actions import LEVY_BOUNDS
 from odor_marl.world.config import SearchConfig
@@ -98,14 +98,6 @@ def valid_blind_search(chosen: dict) -> bool:
     return (levy.shape == (3,) and bool(((lo <= levy) & (levy <= hi)).all())
             and all(a.shape == (2,) and abs(a[0]) <= np.pi and 0.0 < a[1] <= 1.0 for a in angled)
             and all(0.0 <= r <= 1.0 for r in rates))  # fmt: skip
-
-
-def odour_share(success: np.ndarray, masked_success: np.ndarray) -> dict:
-    """Success minus the masked twin's on the same trials, its 95 % interval and McNemar's p."""
-    test = mcnemar(success, masked_success)
-    return {"masked_success": float(np.mean(masked_success)), "odour_share": test["difference"],
-            "odour_share_ci": test["difference_ci"], "odour_share_p": test["success_p_value"],
-            "uses_odour": bool(test["difference"] > 0 and test["success_p_value"] < 0.05)}  # fmt: skip
 
 
 def ceiling(blind_success: dict[str, float]) -> dict:

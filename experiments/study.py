@@ -34,7 +34,10 @@ class Study:
 STUDIES: dict[str, Study] = {
     "benchmark": Study("every baseline on every task that needs odour, against its blind ceiling",
                        "experiments.studies.benchmark:run_study", "results/benchmark", "BenchmarkConfig",
-                       "every task at toy sizes (a few minutes; for CI)", units=True, top=True),
+                       "every task at toy sizes (a few minutes; for CI)", units=True, top=True,
+                       options=(("--policy", "score your own policy instead: 'module:callable' (needs --allow-import) "
+                                 "or an actor file (.pt); on the test trials, into --out (default results/score)"),
+                                ("--name", "the policy's name in the result (default: --policy)"))),
     "calibrate": Study("the calibrated world: the noise gain where the teacher reaches ~85 %",
                        "experiments.studies.calibration:run_study", "results/calibrate", "CalibrateConfig"),
     "sensitivity": Study("success of memoryless control over the paper's unknowns",

@@ -52,3 +52,48 @@ def test_a_team_reads_one_belief_and_the_features_stay_in_their_bounds():
     uniform = _belief(cooperative=True)
     uniform.reset(1, 1)
     assert uniform.features(np.array([[[2.0, 1.0]]]), np.zeros((1, 1)))[0, 0, 0] == pytest.approx(3.0)  # log2 8
+
+
+@pytest.mark.parametrize("task", ["search_lateral_v0", "search_team_v0"])
+def test_the_cores_belief_is_the_one_infotaxis_keeps(task):
+    """A core observing "belief" keeps, step after step, exactly the belief that infotaxis (same map, threshold
+    and sharing) builds from the same readings, whatever the robots do; its features are that belief's, in the
+    observation's columns (in worlds still running: a finished world's belief is left as it was, where infotaxis
+    renormalises it once more); the blind twin is the belief of robots that only ever missed."""
+    from baselines.infotaxis import Infotaxis
+    from odor_marl.evaluation.controller import Sensed
+    from odor_marl.world.config import make_config
+    from odor_marl.world.core import SearchCore
+    from odor_marl.world.detection import stored_detection_map
+    from odor_marl.world.observations import feature_names
+
+    config = make_config(f"{task}_test", action_model="direct",
+                         observations=["concentration", "heading", "belief"], n_neighbours=0)  # fmt: skip
+    core = SearchCore(config, 6)
+    obs = core.reset(seed=3)
+    p = config.plume
+    info = Infotaxis(stored_detection_map(config), (p.x_min, p.x_max, p.y_min, p.y_max), 0.1, config.success_radius)
+    info.reset(6, config.n_robots)
+    cols = [feature_names(config).index(name) for name in BELIEF_FEATURES]
+    hits = 0
+    for _ in range(40):
+        actions = info.act(obs, Sensed.from_core(core))  # updates infotaxis's belief with the readings now
+        going = core.active.any(axis=1)  # a finished world's belief is no longer updated (infotaxis renormalises it)
+        assert np.array_equal(info.belief[going], core.belief.p[going])
+        assert np.allclose(info.belief, core.belief.p, rtol=1e-12, atol=0.0)
+        expected = np.clip(info.state.features(core.pos, core.heading), *(b[cols] for b in core.obs_bounds))
+        assert np.array_equal(obs[..., cols][core.active], expected.astype(np.float32)[core.active])
+        hits += int((core.reading > 0.1)[core.active].sum())
+        obs, *_ = core.step(actions)
+    assert hits > 0 and not np.array_equal(core.blind_belief.p, core.belief.p)
+    blind = core.blind_observation()[..., cols]
+    assert np.array_equal(blind, np.clip(core.blind_belief.features(core.pos, core.heading),
+                                         *(b[cols] for b in core.obs_bounds)).astype(np.float32))  # fmt: skip
+
+
+def test_a_belief_threshold_the_map_lacks_is_refused_by_name():
+    from odor_marl.world.config import make_config
+    from odor_marl.world.core import SearchCore
+
+    with pytest.raises(ValueError, match="belief_threshold = 0.2 is not one of this world's detection map thresholds"):
+        SearchCore(make_config("search_lateral_v0", observations=["belief"], belief_threshold=0.2), 1)

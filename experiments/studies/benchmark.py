@@ -31,14 +31,14 @@ from __future__ import annotations
 import json
 import time
 from argparse import Namespace
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
 import numpy as np
 
 from baselines import FuzzyLevyTaxis, SurgeCast
 from baselines.infotaxis import Infotaxis
-from experiments import tuning
+from experiments import settings, tuning
 from experiments.cache import cached_unit
 from experiments.executor import BACKENDS, run_units
 from experiments.judging import (
@@ -46,7 +46,6 @@ from experiments.judging import (
     BlindGrids,
     blind_policies,
     masked,
-    odour_share,
     search_blind,
     with_masked_twins,
 )
@@ -55,8 +54,8 @@ from experiments.study import study_tree
 from odor_marl import numerics
 from odor_marl.checks import check_choice, check_int, check_names, check_number, coerce_numbers
 from odor_marl.evaluation.controller import Controller
-from odor_marl.evaluation.monte_carlo import Trials, evaluate, record_batches, wilson_interval
-from odor_marl.io import write_json
+from odor_marl.evaluation.monte_carlo import Trials, evaluate, odour_share, record_batches, wilson_interval
+from odor_marl.io import atomic_path, write_json
 from odor_marl.seeds import BENCHMARK_FIRST, CALIBRATION_FIRST, VALIDATION_FIRST
 from odor_marl.world.config import SearchConfig, make_config
 from odor_marl.world.detection import DetectionMap, stored_detection_map
@@ -236,9 +235,79 @@ def benchmark(out: str | Path, cfg: BenchmarkConfig, log=print) -> dict:
     return result
 
 
+def load_policy(spec: str):
+    """``--policy``: an actor file (``.pt``, an MCOTSK) or ``module:callable`` (importing it runs its code:
+    only with ``--allow-import``; the working directory is searched first, as ``python -m`` does)."""
+    import importlib
+    import os
+    import sys
+
+    from odor_marl.plume.factory import imports_allowed
+
+    if spec.endswith(".pt"):
+        from mcofis.controller import ActorController
+        from mcofis.model import MCOTSK
+
+        return ActorController(MCOTSK.load(spec))
+    module, sep, attr = spec.partition(":")
+    if not sep or not module or not attr:
+        raise ValueError(f"--policy = {spec!r} is neither an actor file (.pt) nor a 'module:callable' path")
+    if not imports_allowed():
+        raise ValueError(f"--policy = {spec!r}: importing {module!r} would run its code; allow it with --allow-import")
+    if os.getcwd() not in sys.path:
+        sys.path.insert(0, os.getcwd())
+    try:
+        return getattr(importlib.import_module(module), attr)
+    except (ImportError, AttributeError) as err:
+        raise ValueError(f"--policy = {spec!r}: cannot import it ({err})") from None
+
+
+def observations_for(names: tuple[str, ...], config: SearchConfig) -> tuple[str, ...]:
+    """The observation features whose names, in order, are ``names`` (an actor's inputs) in ``config``'s world."""
+    from odor_marl.world.observations import FEATURES
+
+    out, i = [], 0
+    while i < len(names):
+        match = [f for f, feat in FEATURES.items()
+                 if (own := tuple(feat.names(config))) and own == tuple(names[i : i + len(own)])]  # fmt: skip
+        if not match:
+            raise ValueError(f"the actor's inputs {list(names)} are not observation features of this world "
+                             f"(from {names[i]!r} on)")  # fmt: skip
+        out.append(match[0])
+        i += len(FEATURES[match[0]].names(config))
+    return tuple(out)
+
+
+def score_policy(args: Namespace) -> str:
+    """``odor-marl benchmark --policy``: the policy judged on the suite's test trials (``odor_marl.benchmark``)."""
+    from odor_marl.benchmark import result_table, score, write_result
+
+    tree = settings.apply({"benchmark": BenchmarkConfig()}, settings.parse_set(args.set))
+    cfg = tree["benchmark"]
+    policy, configure = load_policy(args.policy), None
+    if hasattr(policy, "actor"):  # an actor reads the observations it was trained on
+        inputs = tuple(policy.actor.config.input_names)
+
+        def configure(config: SearchConfig) -> SearchConfig:
+            features = observations_for(inputs, config)
+            return replace(config, observations=features,
+                           n_neighbours=config.n_neighbours if "neighbours" in features else 0)  # fmt: skip
+
+    out = Path(args.out or "results/score")
+    result = score(policy, cfg.tasks, cfg.test_trials, name=args.name or args.policy, configure=configure)
+    write_result(out / "score.json", result)
+    table = result_table(result)
+    with atomic_path(out / "score.md") as tmp:
+        tmp.write_text(table + "\n")
+    return table + f"\n-> {out}/score.json, {out}/score.md"
+
+
 def run_study(args: Namespace) -> str:
-    """``odor-marl benchmark``: every task into its folder; the summary table."""
+    """``odor-marl benchmark``: every task into its folder; the summary table (``--policy``: ``score_policy``)."""
     from experiments.studies.benchmark_report import summary_table
+
+    if getattr(args, "policy", None):
+        return score_policy(args)
 
     tree, out = study_tree(args, {"benchmark": BenchmarkConfig()}, QUICK)
     t0 = time.perf_counter()

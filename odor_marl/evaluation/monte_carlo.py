@@ -209,6 +209,15 @@ def mcnemar(a: np.ndarray, b: np.ndarray) -> dict[str, float]:
             "difference": float(diff), "difference_ci": ci}  # fmt: skip
 
 
+def odour_share(success: np.ndarray, masked_success: np.ndarray) -> dict:
+    """A policy's odour share: its success minus its masked twin's on the same trials, the 95 % interval, McNemar's
+    p, and whether it *uses odour* (share > 0 at p < 0.05)."""
+    test = mcnemar(success, masked_success)
+    return {"masked_success": float(np.mean(masked_success)), "odour_share": test["difference"],
+            "odour_share_ci": test["difference_ci"], "odour_share_p": test["success_p_value"],
+            "uses_odour": bool(test["difference"] > 0 and test["success_p_value"] < 0.05)}  # fmt: skip
+
+
 def paired_test(a: Trials, b: Trials) -> dict[str, float]:
     """Compare two policies on the same trials: McNemar's exact test on success, Wilcoxon's signed-rank
     test on the steps (to the last source) of the trials both solved."""

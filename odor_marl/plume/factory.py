@@ -41,6 +41,12 @@ def allow_imports(allowed: bool = True) -> None:
     _imports["allowed"] = bool(allowed)
 
 
+def imports_allowed() -> bool:
+    """Whether ``allow_imports()`` was called (the CLI's ``--allow-import``): the one switch for every
+    ``module:name`` path the command line may import (plume models, ``benchmark --policy``)."""
+    return _imports["allowed"]
+
+
 def register_plume(name: str, cls: type) -> None:
     """Make ``PlumeConfig(model=name)`` build ``cls(config, batch_size)``."""
     if name == "recorded" or ":" in name:

@@ -21,7 +21,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from odor_marl.world.detection import DetectionMap
+from odor_marl.world.config import SearchConfig
+from odor_marl.world.detection import DetectionMap, stored_detection_map
 
 #: The belief summary's numbers, in order (``Belief.features``).
 BELIEF_FEATURES = ("belief_entropy", "belief_along", "belief_left", "belief_spread", "mass_ahead", "mass_left",
@@ -156,3 +157,15 @@ class Belief:
         low = np.array([0.0, -span, -span, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
         high = np.array([bits, span, span, span, 1.0, 1.0, 1.0, 1.0, 1.0])
         return low, high
+
+
+def world_belief(config: SearchConfig) -> Belief:
+    """The belief the "belief" observation keeps in ``config``'s world: its stored detection map, a hit above
+    ``belief_threshold``, one per team (``belief_team``) or per robot (``SearchCore`` resets and updates it)."""
+    detection = stored_detection_map(config)
+    if config.belief_threshold not in detection.thresholds:
+        raise ValueError(f"belief_threshold = {config.belief_threshold!r} is not one of this world's detection map "
+                         f"thresholds {list(detection.thresholds)}")  # fmt: skip
+    p = config.plume
+    return Belief(detection, (p.x_min, p.x_max, p.y_min, p.y_max), config.belief_threshold, config.success_radius,
+                  cooperative=config.belief_team)  # fmt: skip

@@ -69,7 +69,10 @@ class SearchConfig:
     readings are clipped to [0, reading_max], wind to +-wind_max; ``n_neighbours`` nearest other robots for the
     "neighbours" feature. Memory features (``odor_marl.world.observations``): a detection is a reading above
     ``memory_threshold``; the time since the last one (or the start) is capped at ``memory_horizon`` s; the trace of
-    readings decays with time constant ``trace_tau`` s.
+    readings decays with time constant ``trace_tau`` s. The "belief" feature (``odor_marl.world.belief``): the
+    Bayesian belief over the source position that infotaxis keeps, on the world's stored detection map with a
+    hit being a reading above ``belief_threshold`` (one of the map's thresholds), one belief per team
+    (``belief_team``) or per robot, summarised in the robot's frame.
 
     Reward (Eq. 14): ``success_reward`` at a source, ``boundary_penalty`` on leaving the area, else
     ``step_penalty`` + C / ``reward_c0`` * cos(theta_u - theta_a) ("paper"), or with the step length as
@@ -104,6 +107,8 @@ class SearchConfig:
     memory_threshold: float = 0.1
     memory_horizon: float = 60.0
     trace_tau: float = 5.0
+    belief_threshold: float = 0.1
+    belief_team: bool = True
     reading_max: float = 1e4
     wind_max: float = 50.0
     reward: str = "paper"
@@ -174,6 +179,8 @@ class SearchConfig:
         check_number("memory_threshold", self.memory_threshold, 0.0, 1e12)
         check_number("memory_horizon", self.memory_horizon, self.step_duration, 1e7)
         check_number("trace_tau", self.trace_tau, 0.0, 1e7, low_open=True)
+        check_number("belief_threshold", self.belief_threshold, 0.0, 1e12, low_open=True)
+        check_bool("belief_team", self.belief_team)
         check_number("reading_max", self.reading_max, 0.0, 1e12, low_open=True)
         check_number("wind_max", self.wind_max, 0.0, 1e3, low_open=True)
         check_choice("reward", self.reward, REWARDS)

@@ -31,9 +31,10 @@ from odor_marl.plume.filament import world_seeds
 from odor_marl.plume.rng import normal, stream_keys, uniform
 from odor_marl.world import core_kernel
 from odor_marl.world.actions import decode, rescale, upwind_direction
+from odor_marl.world.belief import BELIEF_FEATURES, world_belief
 from odor_marl.world.config import SearchConfig
 from odor_marl.world.core_kernel import ALL_FOUND, FOUND, LEFT, RUNNING, STATUS, TRUNCATED  # noqa: F401  (exported)
-from odor_marl.world.observations import feature_bounds, memory_start, memory_update, observe
+from odor_marl.world.observations import feature_bounds, feature_names, memory_start, memory_update, observe
 
 _START, _LEVY, _SENSOR = range(3)  # robot random streams (global stream numbers 3-5)
 #: The arrays the numpy step binds anew after the plume step (the compiled one copies them, then writes in place).
@@ -84,6 +85,9 @@ class SearchCore:
         self.sources = np.asarray(self.plume.source_positions, dtype=float)  # (K, 2)
         self.obs_bounds = feature_bounds(config)
         self.memory = bool({"since_detection", "travel", "trace"} & set(config.observations))  # kept only if observed
+        # the "belief" feature's state (odor_marl.world.belief), and a twin that only ever misses (blind observations)
+        self.belief = world_belief(config) if "belief" in config.observations else None
+        self.blind_belief = world_belief(config) if self.belief is not None else None
         self.obs_size = self.obs_bounds[0].size
         self.t = np.zeros(batch_size, dtype=np.int64)  # (B,) steps since each world's reset
         self._kernel_args: tuple | None = None  # the config as the compiled step's arguments, made on first use
@@ -157,6 +161,13 @@ class SearchCore:
         if self.memory:
             memory_start(self, rows)
         self._check_finite()  # a damaged plume (a bank with NaN puffs) is refused at reset, not after a step
+        if self.belief is not None:
+            for belief in (self.belief, self.blind_belief):
+                if "p" not in vars(belief) or len(rows) == self.batch_size:
+                    belief.reset(self.batch_size, self.n_robots)
+                else:
+                    belief.restart(rows)
+            self._update_beliefs(rows)
         self.obs[rows] = observe(self)[rows]
 
     @property
@@ -236,6 +247,8 @@ class SearchCore:
         self.status[(self.status == RUNNING) & (self.steps >= cfg.max_steps)] = TRUNCATED
         finished = act & (self.status != RUNNING)
         truncated = finished & (self.status == TRUNCATED)
+        if self.belief is not None:
+            self._update_beliefs(np.flatnonzero(act.any(axis=1)))
         self.obs = np.where(act[..., None], observe(self), self.obs)  # finished robots keep their last one
         return self.obs, reward, finished & ~truncated, truncated
 
@@ -266,7 +279,27 @@ class SearchCore:
                                  truncated)  # fmt: skip
         if bad >= 0:
             self._check_finite()
+        if self.belief is not None:  # the kernel leaves the belief's columns to numpy
+            self._update_beliefs(np.flatnonzero(act.any(axis=1)))
+            cols = self._belief_columns()
+            low, high = self.obs_bounds[0][cols], self.obs_bounds[1][cols]
+            value = np.clip(self.belief.features(self.pos, self.heading), low, high).astype(np.float32)
+            self.obs[..., cols] = np.where(act[..., None], value, self.obs[..., cols])
         return self.obs, reward, terminated, truncated
+
+    def _update_beliefs(self, rows: np.ndarray) -> None:
+        """Bayes' rule in worlds ``rows`` with the robots' readings now (a hit: above ``belief_threshold``), and
+        the blind twin's with misses only."""
+        if rows.size:
+            hit = self.reading > self.config.belief_threshold
+            self.belief.update(self.pos, self.active, hit, rows)
+            self.blind_belief.update(self.pos, self.active, np.zeros_like(hit), rows)
+
+    def _belief_columns(self) -> slice:
+        """The observation's columns of the "belief" feature."""
+        names = feature_names(self.config)
+        first = names.index(BELIEF_FEATURES[0])
+        return slice(first, first + len(BELIEF_FEATURES))
 
     def blind_observation(self) -> np.ndarray:
         """(B, N, D) the observations a robot that has never smelled anything would have now (``observe``)."""

@@ -29,9 +29,12 @@ from odor_marl.world.observations import FEATURES
 #: episode.
 LEVY, DIRECT, WIND = range(3)
 (CONCENTRATION, CONCENTRATION_CHANGE, WIND_FEATURE, HEADING, POSITION, NEIGHBOURS, SINCE_DETECTION, TRAVEL, TRACE,
- UPWIND_HEADING) = range(10)  # fmt: skip
+ UPWIND_HEADING, BELIEF) = range(11)  # fmt: skip
 _KNOWN = (("levy", "direct", "wind"), ("concentration", "concentration_change", "wind", "heading", "position",
-          "neighbours", "since_detection", "travel", "trace", "upwind_heading"))  # fmt: skip
+          "neighbours", "since_detection", "travel", "trace", "upwind_heading", "belief"))  # fmt: skip
+#: The belief's width (``odor_marl.world.belief.BELIEF_FEATURES``): the kernel skips those columns, which the core
+#: writes after it.
+BELIEF_WIDTH = 9
 if (tuple(ACTION_MODELS), tuple(FEATURES)) != _KNOWN:
     raise ImportError(f"odor_marl.world.core_kernel compiles the action models {_KNOWN[0]} and the features "
                       f"{_KNOWN[1]}, in this order; the tables hold {tuple(ACTION_MODELS)} and {tuple(FEATURES)}: "
@@ -230,6 +233,8 @@ def _observe(b, n, pos, heading, reading, prev_reading, wind, since, trace, trav
             rel = heading[b, n] - math.atan2(-wind[b, n, 1], -wind[b, n, 0])
             i = _put(obs, b, n, i, math.cos(rel), low, high)
             i = _put(obs, b, n, i, math.sin(rel), low, high)
+        elif f == BELIEF:
+            i += BELIEF_WIDTH
 
 
 @numba.njit(cache=True)

@@ -13,6 +13,10 @@
                         direction it read and across it (to its left)
 ``trace``               a leaky trace of its readings, m_t = l m_{t-1} + (1 - l) C_t, l = exp(-dt / trace_tau)
 ``upwind_heading``      (cos, sin) of its heading relative to the upwind direction (sin > 0: left of upwind)
+``belief``              the Bayesian belief over the source position that infotaxis keeps (per team or robot),
+                        summarised in the robot's frame: entropy (bits), the mean's offset along and left (m),
+                        the spread (m), the mass ahead / left / behind / right, the hit chance here
+                        (``odor_marl.world.belief``); blind, the belief of a robot that only ever missed
 
 The paper's observation is the first two, in that order. The three memory features are the robot's own
 state, kept by ``SearchCore`` (``memory_update``); with them a memoryless policy of the observation can
@@ -123,7 +127,23 @@ FEATURES: dict[str, Feature] = {
                      lambda core, reading, blind: (0.0 * core.trace if blind else core.trace)[..., None], _always),
     "upwind_heading": Feature(lambda c: ["cos_rel", "sin_rel"], lambda c: ([-1.0, -1.0], [1.0, 1.0]),
                               lambda core, reading, blind: _pair(core.heading - upwind_direction(core.wind))),
+    "belief": Feature(lambda c: list(_belief_names()), lambda c: _belief_bounds(c),
+                      lambda core, reading, blind: (core.blind_belief if blind else core.belief).features(
+                          core.pos, core.heading), _always),
 }
+
+
+def _belief_names() -> tuple[str, ...]:
+    from odor_marl.world.belief import BELIEF_FEATURES  # the belief needs the config and the detection maps
+
+    return BELIEF_FEATURES
+
+
+def _belief_bounds(config: FeatureSettings) -> tuple[list[float], list[float]]:
+    from odor_marl.world.belief import world_belief
+
+    low, high = world_belief(config).feature_bounds()
+    return low.tolist(), high.tolist()
 
 
 def feature_bounds(config: FeatureSettings) -> tuple[np.ndarray, np.ndarray]:

@@ -1,0 +1,48 @@
+"""Write the benchmark's reference rows, which ``odor_marl.benchmark.score`` sets beside a user's policy, from an
+``odor-marl benchmark`` run.
+
+    python scripts/benchmark_reference.py results/benchmark      # -> odor_marl/data/benchmark/reference_v0.json
+
+Per task: the test trials, the blind ceiling and the best odour-using baseline (each chosen on the calibration
+trials, with its test success, and its test outcomes where the benchmark keeps them: a masked baseline's are
+not kept), and every baseline's success and outcomes (one character 0 or 1 per trial).
+"""
+
+from __future__ import annotations
+
+import odor_marl  # noqa: F401  isort: skip  (first: it pins numpy's and torch's code paths)
+import argparse
+from pathlib import Path
+
+from odor_marl.benchmark import REFERENCE
+from odor_marl.io import read_json, write_json
+
+
+def _row(pick: dict, policies: dict) -> dict:
+    """A chosen policy with its test success and, where the benchmark keeps them, its outcomes."""
+    kept = policies.get(pick["policy"])
+    return {"policy": pick["policy"], "success": pick["success"], "outcomes": kept["outcomes"] if kept else None}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("benchmark", help="an odor-marl benchmark folder (its benchmark.json)")
+    parser.add_argument("--out", default=str(REFERENCE))
+    args = parser.parse_args()
+    result = read_json(Path(args.benchmark) / "benchmark.json", 1 << 28)
+    if not isinstance(result, dict) or "tasks" not in result:
+        raise SystemExit(f"{args.benchmark}/benchmark.json is not an odor-marl benchmark result")
+    tasks = {}
+    for name, unit in result["tasks"].items():
+        policies = {p: {"success": r["success"], "outcomes": "".join(str(int(o)) for o in r["outcomes"])}
+                    for p, r in unit["policies"].items()}  # fmt: skip
+
+        tasks[name] = {"test_trials": result["config"]["test_trials"], "calibration_trials":
+                       result["config"]["calibration_trials"], "blind_ceiling": _row(unit["blind_ceiling"], policies),
+                       "best_baseline": _row(unit["best_odour"], policies), "policies": policies}  # fmt: skip
+    write_json(args.out, {"format": "odor_marl.benchmark_reference", "version": 1, "tasks": tasks})
+    print(f"wrote {args.out} ({len(tasks)} tasks)")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,137 @@
+"""Scoring a user's policy on the benchmark (``odor_marl.benchmark``): a callable, a controller, the result format,
+the reference rows and the command."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from baselines import Upwind
+from baselines.constant import ConstantAction
+from experiments.cli import main
+from odor_marl import benchmark
+from odor_marl.evaluation.monte_carlo import run_trials
+from odor_marl.world.actions import levy_action
+from odor_marl.world.config import make_config
+
+TASKS = ("search_lateral_v0", "search_team_v0")
+
+
+def upwind_callable(obs: dict) -> dict:
+    """A blind PettingZoo-style policy: every running robot heads upwind (Levy mu 1.02, alpha = beta = 1)."""
+    return {agent: levy_action(1.02, 1.0, 1.0) for agent in obs}
+
+
+def follower(obs: dict) -> dict:
+    """A policy that reads odour: a step upwind when it smells something (C_t > 0.1), a random-looking turn else."""
+    return {a: levy_action(1.02, 1.0, 1.0) if o[0] > 0.1 else levy_action(2.5, 0.2, 0.1) for a, o in obs.items()}
+
+
+def test_a_callable_is_scored_on_two_tasks_and_its_result_follows_the_format(tmp_path):
+    result = benchmark.score(follower, TASKS, trials=6, name="follower", progress=False)
+    assert benchmark.check_result(result) is result and set(result["tasks"]) == set(TASKS)
+    for name, row in result["tasks"].items():
+        assert row["trials"] == 6 and len(row["outcomes"]) == 6 and row["first_trial"] == 0
+        assert row["test_preset"] == f"{name}_test" and 0.0 <= row["success"] <= 1.0
+    path = benchmark.write_result(tmp_path / "score.json", result)
+    assert benchmark.check_result(json.loads(path.read_text())) == json.loads(json.dumps(result))
+    assert "| `search_team_v0` |" in benchmark.result_table(result)
+
+
+def test_a_blind_callables_odour_share_is_zero_exactly_and_it_equals_its_controller():
+    result = benchmark.score(upwind_callable, TASKS, trials=6, progress=False)
+    for name, row in result["tasks"].items():
+        assert row["odour_share"] == 0.0 and row["masked_outcomes"] == row["outcomes"] and not row["uses_odour"]
+        alone = run_trials(Upwind(), make_config(f"{name}_test"), 6, 0)  # the callable is Upwind, robot by robot
+        assert row["outcomes"] == "".join("1" if s else "0" for s in alone.success)
+    as_controller = benchmark.score(ConstantAction("levy", levy_action(1.02, 1.0, 1.0)), TASKS, trials=6,
+                                    progress=False)  # fmt: skip
+    assert {t: r["outcomes"] for t, r in as_controller["tasks"].items()} == {
+        t: r["outcomes"] for t, r in result["tasks"].items()}  # fmt: skip
+
+
+def test_a_damaged_result_is_refused_naming_the_field():
+    good = benchmark.score(upwind_callable, TASKS[:1], trials=4, progress=False)
+    row = good["tasks"][TASKS[0]]
+    for field, bad, message in [
+        ("format", "other", "format must be"),
+        ("outcomes", "10", "outcomes must be 4 characters"),
+        ("success", 2.0, "success must follow outcomes"),
+        ("odour_share", 0.5, "odour_share must be success - masked_success"),
+        ("uses_odour", True, "uses_odour must follow the share"),
+    ]:  # fmt: skip
+        damaged = json.loads(json.dumps(good))
+        (damaged if field == "format" else damaged["tasks"][TASKS[0]])[field] = bad
+        with pytest.raises(ValueError, match=message):
+            benchmark.check_result(damaged)
+    assert row["blind_ceiling"] is None  # 4 trials are not the reference's 500: no paired comparison
+
+
+def test_the_reference_rows_are_set_beside_a_policy_on_their_own_trials(monkeypatch):
+    """On the reference's trials the ceiling's outcomes are paired with the policy's (McNemar); a ceiling kept
+    without outcomes (a masked baseline) gives the difference alone."""
+    ref = {"format": "odor_marl.benchmark_reference", "tasks": {
+        "search_lateral_v0": {"test_trials": 4, "blind_ceiling": {"policy": "blind wind", "success": 0.5,
+                                                                  "outcomes": "1100"},
+                              "best_baseline": {"policy": "infotaxis", "success": 1.0, "outcomes": "1111"}},
+        "search_team_v0": {"test_trials": 4, "blind_ceiling": {"policy": "x (odour masked)", "success": 0.25,
+                                                               "outcomes": None},
+                           "best_baseline": {"policy": "infotaxis", "success": 1.0, "outcomes": "1111"}}}}  # fmt: skip
+    monkeypatch.setattr(benchmark, "reference", lambda: ref)
+    result = benchmark.score(upwind_callable, TASKS, trials=4, progress=False)
+    lateral, team = result["tasks"]["search_lateral_v0"], result["tasks"]["search_team_v0"]
+    mine = np.array([c == "1" for c in lateral["outcomes"]])
+    assert lateral["vs_blind_ceiling"]["difference"] == pytest.approx(mine.mean() - 0.5)
+    assert 0.0 <= lateral["vs_blind_ceiling"]["p"] <= 1.0 and lateral["best_baseline"]["policy"] == "infotaxis"
+    assert team["vs_blind_ceiling"]["p"] is None
+    assert "blind wind" in benchmark.result_table(result)
+
+
+def test_the_shipped_reference_holds_every_task_of_the_benchmark():
+    ref = benchmark.reference()
+    assert ref is not None and set(ref["tasks"]) == set(benchmark.SUITE) | {"paper"}
+    for entry in ref["tasks"].values():
+        assert entry["test_trials"] == 500 and all(len(p["outcomes"]) == 500 for p in entry["policies"].values())
+
+
+def test_bad_arguments_and_a_policy_that_returns_too_little_are_refused():
+    with pytest.raises(ValueError, match="seed_block"):
+        benchmark.score(upwind_callable, TASKS, trials=2, seed_block="train")
+    with pytest.raises(ValueError, match="trials"):
+        benchmark.score(upwind_callable, TASKS, trials=0)
+    with pytest.raises(ValueError, match="one action per running agent"):
+        benchmark.score(lambda obs: {}, TASKS[:1], trials=2, progress=False)
+    with pytest.raises(ValueError, match="hides the robots' position"):
+        benchmark.score(upwind_callable, TASKS[:1], trials=2, progress=False,
+                        configure=lambda c: type(c)(**{**c.__dict__, "observations": ("position",)}))  # fmt: skip
+
+
+def test_the_benchmark_command_scores_a_policy_only_with_allow_import(tmp_path, monkeypatch, capsys):
+    (tmp_path / "my_policy.py").write_text("from tests.test_score import follower as act\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    argv = ["benchmark", "--policy", "my_policy:act", "--out", str(tmp_path / "out"),
+            "--set", "tasks=[search_lateral_v0]", "test_trials=3"]  # fmt: skip
+    assert main(argv) == 2 and "would run its code; allow it with --allow-import" in capsys.readouterr().err
+    assert main(["--allow-import", *argv]) == 0
+    saved = benchmark.check_result(json.loads((tmp_path / "out" / "score.json").read_text()))
+    assert saved["policy"] == "my_policy:act" and len(saved["tasks"]["search_lateral_v0"]["outcomes"]) == 3
+    assert "| `search_lateral_v0` |" in (tmp_path / "out" / "score.md").read_text()
+
+
+def test_an_actor_file_is_scored_on_the_observations_it_reads(tmp_path):
+    """An MCOTSK that reads (C_t, dC_t) is scored with the robots observing those two features, in the task's
+    world; its result names it."""
+    import torch
+
+    from mcofis.config import MCOTSKConfig
+    from mcofis.model import MCOTSK
+
+    torch.manual_seed(0)
+    MCOTSK(MCOTSKConfig()).save(tmp_path / "actor.pt")
+    argv = ["benchmark", "--policy", str(tmp_path / "actor.pt"), "--name", "paper actor", "--out", str(tmp_path),
+            "--set", "tasks=[search_lateral_v0]", "test_trials=3"]  # fmt: skip
+    assert main(argv) == 0
+    saved = benchmark.check_result(json.loads((tmp_path / "score.json").read_text()))
+    assert saved["policy"] == "paper actor" and saved["tasks"]["search_lateral_v0"]["trials"] == 3
