@@ -63,6 +63,7 @@ nav:
       - Ablations: paper/ablations.md
       - Reference report: reference/report.md
   - Benchmark: benchmark.md
+  - Leaderboard: leaderboard.md
   - Memory actors: memory.md
   - The reinforced stage: learning.md
   - Many robots and sources: multi.md

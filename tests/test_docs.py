@@ -130,6 +130,14 @@ def test_the_preset_pages_are_current():
     assert done.returncode == 0, done.stderr
 
 
+def test_the_leaderboard_is_current():
+    """docs/leaderboard.md is what scripts/leaderboard.py writes from the shipped reference and the committed results
+    (each of which must pass the result format's check)."""
+    done = subprocess.run([sys.executable, str(ROOT / "scripts" / "leaderboard.py"), "--check"], cwd=ROOT,
+                          capture_output=True, text=True, timeout=300)  # fmt: skip
+    assert done.returncode == 0, done.stderr
+
+
 def test_the_site_builds_without_warnings(tmp_path):
     """``mkdocs build --strict``: a broken link, a page missing from the nav or a docstring griffe cannot read fails."""
     pytest.importorskip("mkdocs")

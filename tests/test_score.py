@@ -135,3 +135,30 @@ def test_an_actor_file_is_scored_on_the_observations_it_reads(tmp_path):
     assert main(argv) == 0
     saved = benchmark.check_result(json.loads((tmp_path / "score.json").read_text()))
     assert saved["policy"] == "paper actor" and saved["tasks"]["search_lateral_v0"]["trials"] == 3
+
+
+def test_an_sb3_and_a_torchrl_policy_are_scored_through_their_adapters():
+    """An SB3 PPO and a TorchRL MLP policy (untrained, seeded) on two single-robot tasks: valid results, and each
+    batched adapter gives the trials its policy gives called robot by robot."""
+    import gymnasium
+    import torch
+    from stable_baselines3 import PPO
+    from tensordict.nn import TensorDictModule
+    from torchrl.modules import MLP
+
+    from odor_marl.integrations.sb3 import SB3Policy
+    from odor_marl.integrations.torchrl import GROUP, TorchRLPolicy
+
+    pair = ("search_lateral_v0", "search_meander_v0")  # the same observation (6 numbers) and Levy actions
+    model = PPO("MlpPolicy", gymnasium.make("odor_marl/SearchLateral-v0"), seed=0, device="cpu")
+    torch.manual_seed(0)
+    net = torch.nn.Sequential(MLP(in_features=6, out_features=3, num_cells=[16]), torch.nn.Tanh())
+    module = TensorDictModule(net, in_keys=[(GROUP, "observation")], out_keys=[(GROUP, "action")])
+    for adapter, one in ((SB3Policy(model), lambda o: model.predict(o, deterministic=True)[0]),
+                         (TorchRLPolicy(module), lambda o: net(torch.as_tensor(o)).detach().numpy())):  # fmt: skip
+        result = benchmark.check_result(benchmark.score(adapter, pair, trials=4, progress=False))
+        assert set(result["tasks"]) == set(pair)
+        config = make_config("search_lateral_v0_test")
+        by_robot = benchmark.policy_for(lambda obs, one=one: {a: one(o) for a, o in obs.items()}, config)
+        batched, alone = run_trials(adapter, config, 4, 0), run_trials(by_robot, config, 4, 0)
+        assert np.allclose(batched.path, alone.path, rtol=1e-6) and (batched.path > 0).all()

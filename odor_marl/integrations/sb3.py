@@ -224,3 +224,20 @@ def learn_checked(model, timesteps: int, no_loss_hint: str = "train for more ste
         return 1
     return 0
 
+
+
+class SB3Policy:
+    """A Stable-Baselines3 model (``model.predict``) as a batched ``Controller``, to score it on the benchmark
+    (``odor_marl.benchmark.score``): every robot of every world in one ``predict`` call, deterministic by default.
+    ``action_model``: the one it was trained for (the task's, "levy" on the v0 tasks)."""
+
+    def __init__(self, model, action_model: str = "levy", deterministic: bool = True) -> None:
+        self.model, self.action_model, self.deterministic = model, action_model, deterministic
+
+    def reset(self, batch_size: int, n_robots: int) -> None:
+        pass
+
+    def act(self, obs: np.ndarray, sensed) -> np.ndarray:
+        b, n, d = obs.shape
+        actions, _ = self.model.predict(obs.reshape(b * n, d), deterministic=self.deterministic)
+        return np.asarray(actions, dtype=float).reshape(b, n, -1)

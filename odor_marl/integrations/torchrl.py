@@ -139,3 +139,30 @@ def make_torchrl_env(config: str | Path | SearchConfig | dict = "multi_4x2", num
     """A TorchRL env of ``num_worlds`` worlds of ``config`` (a preset name, ``SearchConfig``, dict or file,
     with ``overrides`` as in ``make_config``), seeded with ``seed`` (None: from the OS)."""
     return OdorSearchTorchRLEnv(config, num_worlds=num_worlds, seed=seed, **overrides)
+
+
+class TorchRLPolicy:
+    """A TorchRL policy (a ``TensorDictModule`` or any module of a TensorDict) as a batched ``Controller``, to score
+    it on the benchmark (``odor_marl.benchmark.score``). It reads ``obs_key`` and writes ``action_key``, by default
+    this env's (GROUP, "observation") and (GROUP, "action") with the robots as a dimension (B, N, D), as
+    ``MultiAgentMLP`` expects; ``agent_dim=False`` flattens the robots into the batch (B x N, D). Deterministic
+    (``ExplorationType.DETERMINISTIC``). ``action_model``: the one it was trained for."""
+
+    def __init__(self, policy, action_model: str = "levy", obs_key=(GROUP, "observation"),
+                 action_key=(GROUP, "action"), agent_dim: bool = True) -> None:  # fmt: skip
+        self.policy, self.action_model = policy, action_model
+        self.obs_key, self.action_key, self.agent_dim = obs_key, action_key, agent_dim
+
+    def reset(self, batch_size: int, n_robots: int) -> None:
+        pass
+
+    def act(self, obs: np.ndarray, sensed) -> np.ndarray:
+        from torchrl.envs.utils import ExplorationType, set_exploration_type
+
+        b, n, d = obs.shape
+        x = torch.as_tensor(np.asarray(obs, np.float32))
+        td = TensorDict({self.obs_key: x if self.agent_dim else x.reshape(b * n, d)},
+                        batch_size=[b, n] if self.agent_dim else [b * n])  # fmt: skip
+        with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
+            out = self.policy(td)
+        return out.get(self.action_key).numpy().astype(np.float64).reshape(b, n, -1)
