@@ -171,7 +171,7 @@ def test_evaluate_command_writes_results_and_figures(tmp_path, capsys):
     import json
 
     saved = json.loads((tmp_path / "metrics.json").read_text())
-    blind = {"straight", "upwind", "blind levy", "blind direct"}
+    blind = {"straight", "upwind", "blind levy", "blind direct", "blind wind"}
     assert set(saved["metrics"]) == {"teacher", "levy_walk", "teacher (odour masked)", "levy_walk (odour masked)",
                                      *blind}  # fmt: skip
     assert make_config(saved["config"]) == make_config("paper_test")
@@ -180,7 +180,7 @@ def test_evaluate_command_writes_results_and_figures(tmp_path, capsys):
         "odour_share"] == 0.0  # the blind Levy walk's share is 0 exactly  # fmt: skip
     assert judging["blind_ceiling"]["success"] >= max(saved["metrics"][b]["success_rate"] for b in blind)
     rows = (tmp_path / "trials.csv").read_text().splitlines()
-    assert len(rows) == 1 + 8 * 12
+    assert len(rows) == 1 + 9 * 12  # 9 policies: 2, their masked twins, 5 blind ones
     assert main(["evaluate", "--trials", "12", "--seed", "30000", "--out", str(tmp_path), "--overwrite"]) == 2
     assert "overlap the blind ceiling's calibration" in capsys.readouterr().err
     assert main(["evaluate", "--trials", "12", "--out", str(tmp_path)]) == 2  # never overwritten silently

@@ -43,8 +43,8 @@ def test_pipeline_writes_every_artefact_and_caches(tmp_path):
         ):
             assert (d / f).exists(), f
         models = json.loads((d / "evaluation" / "metrics.json").read_text())["metrics"]
-        assert list(models) == ["teacher", "upwind", "straight", "blind levy", "blind direct", "snapshot 0",
-                                "snapshot 2", "snapshot 4", "RL only", "teacher, odour-blind",
+        assert list(models) == ["teacher", "upwind", "straight", "blind levy", "blind direct", "blind wind",
+                                "snapshot 0", "snapshot 2", "snapshot 4", "RL only", "teacher, odour-blind",
                                 "snapshot 0, odour-blind", "snapshot 4, odour-blind", "RL only, odour-blind"]
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert set(summary["table"]) == {"teacher", "supervised only", "supervised + RL", "RL only", "Upwind", "Straight"}
