@@ -96,8 +96,9 @@ def score(policy: Controller | Callable, tasks: Iterable[str] = SUITE, trials: i
           name: str = "policy", progress: bool = True,
           configure: Callable[[SearchConfig], SearchConfig] | None = None) -> dict:  # fmt: skip
     """``policy`` judged on ``trials`` trials of ``seed_block`` on each task (module docstring); the result dict.
-    ``configure``: what the robots observe, from each task's test config (e.g. an actor's observation features;
-    the world itself must stay the task's, and the v0 tasks never show a robot its position)."""
+    ``configure``: the robot's settings (``ROBOT_FIELDS``: what it observes, its action model) from each task's
+    test config, e.g. those an actor was trained with; the world must stay the task's, and the v0 tasks never
+    show a robot its position."""
     if seed_block not in SEED_BLOCKS:
         raise ValueError(f"seed_block = {seed_block!r} is not one of {list(SEED_BLOCKS)}")
     first, most = SEED_BLOCKS[seed_block]
@@ -134,13 +135,19 @@ def score(policy: Controller | Callable, tasks: Iterable[str] = SUITE, trials: i
             for t in tasks}, "tasks": rows}  # fmt: skip
 
 
+#: The settings of the robot rather than the world, which ``configure`` may change: what it observes (and the
+#: memory and belief features' parameters) and how its actions map to moves, within the task's ``max_step``.
+ROBOT_FIELDS = ("observations", "n_neighbours", "memory_threshold", "memory_horizon", "trace_tau", "belief_threshold",
+                "belief_team", "action_model", "max_turn", "mu_bounds", "alpha_bounds", "beta_bounds")  # fmt: skip
+
+
 def _same_world(task_config: SearchConfig, config: SearchConfig, name: str) -> SearchConfig:
-    """``config`` if it differs from the task's only in what the robots observe (and never shows a v0 robot its
-    position), else ``ValueError``."""
-    seen = ("observations", "n_neighbours")
-    changed = [k for k, v in task_config.to_dict().items() if k not in seen and config.to_dict()[k] != v]
+    """``config`` if it differs from the task's only in ``ROBOT_FIELDS`` (and never shows a v0 robot its position),
+    else ``ValueError``."""
+    changed = [k for k, v in task_config.to_dict().items() if k not in ROBOT_FIELDS and config.to_dict()[k] != v]
     if changed:
-        raise ValueError(f"configure may change only what the robots observe; it changed {changed} of {name}")
+        raise ValueError(f"configure may change only the robot's settings ({', '.join(ROBOT_FIELDS)}); it changed "
+                         f"{changed} of {name}")  # fmt: skip
     if name.endswith("_v0") and "position" in config.observations:
         raise ValueError(f"{name} hides the robots' position (its source is fixed: a position is a map to it)")
     return config

@@ -162,3 +162,22 @@ def test_an_sb3_and_a_torchrl_policy_are_scored_through_their_adapters():
         by_robot = benchmark.policy_for(lambda obs, one=one: {a: one(o) for a, o in obs.items()}, config)
         batched, alone = run_trials(adapter, config, 4, 0), run_trials(by_robot, config, 4, 0)
         assert np.allclose(batched.path, alone.path, rtol=1e-6) and (batched.path > 0).all()
+
+
+def test_configure_may_change_the_robot_but_not_the_world(tmp_path, capsys):
+    from dataclasses import replace
+
+    from mcofis.config import MCOTSKConfig
+    from mcofis.model import MCOTSK
+
+    robot = benchmark.score(upwind_callable, TASKS[:1], trials=2, progress=False,
+                            configure=lambda c: replace(c, memory_threshold=0.03, max_turn=1.0))  # fmt: skip
+    assert benchmark.check_result(robot)
+    with pytest.raises(ValueError, match=r"changed \['max_steps'\]"):
+        benchmark.score(upwind_callable, TASKS[:1], trials=2, progress=False,
+                        configure=lambda c: replace(c, max_steps=500))  # fmt: skip
+    names = ("C_t", "t_since", "travel_up", "travel_cross", "C_trace")  # a memory actor: settings not in its file
+    MCOTSK(MCOTSKConfig(n_inputs=5, input_names=names)).save(tmp_path / "memory.pt")
+    argv = ["benchmark", "--policy", str(tmp_path / "memory.pt"), "--out", str(tmp_path / "out"),
+            "--set", "tasks=[search_lateral_v0]", "test_trials=2"]  # fmt: skip
+    assert main(argv) == 2 and "score it from Python" in capsys.readouterr().err

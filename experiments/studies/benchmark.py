@@ -262,6 +262,10 @@ def load_policy(spec: str):
         raise ValueError(f"--policy = {spec!r}: cannot import it ({err})") from None
 
 
+#: The names of the memory features' numbers (their parameters are not in an actor's file).
+MEMORY_NAMES = ("t_since", "travel_up", "travel_cross", "C_trace")
+
+
 def observations_for(names: tuple[str, ...], config: SearchConfig) -> tuple[str, ...]:
     """The observation features whose names, in order, are ``names`` (an actor's inputs) in ``config``'s world."""
     from odor_marl.world.observations import FEATURES
@@ -287,6 +291,10 @@ def score_policy(args: Namespace) -> str:
     policy, configure = load_policy(args.policy), None
     if hasattr(policy, "actor"):  # an actor reads the observations it was trained on
         inputs = tuple(policy.actor.config.input_names)
+        if not set(inputs).isdisjoint(MEMORY_NAMES) or policy.action_model != "levy":
+            raise ValueError(f"{args.policy} reads memory features or acts in the {policy.action_model!r} model, whose "
+                             "settings (memory_threshold, max_turn, ...) its file does not hold: score it from Python "
+                             "with odor_marl.benchmark.score(..., configure=) (docs/benchmark.md)")  # fmt: skip
 
         def configure(config: SearchConfig) -> SearchConfig:
             features = observations_for(inputs, config)
