@@ -20,7 +20,6 @@ step, as an env would make). Only numpy is needed.
 from __future__ import annotations
 
 from collections.abc import Callable, Iterable
-from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -49,15 +48,16 @@ SUITE = tuple(name for name, t in TASKS.items() if not t.reference)
 class CallablePolicy:
     """A PettingZoo-style callable (observation dict -> action dict) as a batched ``Controller``."""
 
-    def __init__(self, fn: Callable[[dict[str, np.ndarray]], dict[str, Any]], action_model: str) -> None:
-        self.fn, self.action_model = fn, action_model
+    def __init__(self, fn: Callable[[dict[str, np.ndarray]], dict[str, Any]], action_model: str,
+                 action_size: int) -> None:  # fmt: skip
+        self.fn, self.action_model, self.action_size = fn, action_model, action_size
 
     def reset(self, batch_size: int, n_robots: int) -> None:
         self.agents = [f"robot_{i}" for i in range(n_robots)]
 
     def act(self, obs: np.ndarray, sensed: Sensed) -> np.ndarray:
         running = np.ones(obs.shape[:2], bool) if sensed.running is None else sensed.running
-        out = np.zeros((*obs.shape[:2], _action_size(self.action_model)))
+        out = np.zeros((*obs.shape[:2], self.action_size))
         for b in range(obs.shape[0]):  # the user's code sees one env at a time
             given = {a: obs[b, i] for i, a in enumerate(self.agents) if running[b, i]}
             actions = self.fn(given)
@@ -70,18 +70,12 @@ class CallablePolicy:
         return out
 
 
-def _action_size(action_model: str) -> int:
-    from odor_marl.world.actions import ACTION_MODELS
-
-    return len(ACTION_MODELS[action_model].names)
-
-
 def policy_for(policy: Controller | Callable, config: SearchConfig) -> Controller:
     """``policy`` as a ``Controller`` for ``config``'s task (a callable acts in the task's action model)."""
     if all(hasattr(policy, k) for k in ("act", "reset", "action_model")):
         return policy  # type: ignore[return-value]
     if callable(policy):
-        return CallablePolicy(policy, config.action_model)
+        return CallablePolicy(policy, config.action_model, config.action_size)
     raise ValueError(f"a policy is a Controller or a callable from observation dict to action dict, got "
                      f"{type(policy).__name__}")  # fmt: skip
 
@@ -114,8 +108,7 @@ def score(policy: Controller | Callable, tasks: Iterable[str] = SUITE, trials: i
         config = make_config(spec.test)
         if configure is not None:
             config = _same_world(config, configure(config), t)
-        controller = policy_for(policy, config)
-        config = replace(config, action_model=controller.action_model)
+        controller = policy_for(policy, config)  # run_trials acts in the controller's action model
         got = run_trials(controller, config, trials, first)
         blind = run_trials(OdourBlind(controller, odour_columns(config)), config, trials, first)
         k, steps = int(got.success.sum()), got.finish_steps[got.success]

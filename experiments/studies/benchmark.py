@@ -64,6 +64,8 @@ from odor_marl.world.tasks import TASKS, Task, task
 #: The baselines that read odour.
 ODOUR = ("teacher", "surge_cast", "surge_cast (tuned)", "infotaxis", "space-aware infotaxis")
 POLICIES = (*BLIND, *ODOUR)
+#: The blind ceiling's candidates: the blind policies and every odour-using baseline's masked twin.
+CEILING_CANDIDATES = (*BLIND, *(masked(m) for m in ODOUR))
 #: ``--quick``: every task at toy sizes (a few minutes; the rules are not meant to hold at these sizes).
 QUICK = {"calibration_trials": 30, "test_trials": 40, "levy_steps": 3, "direct_turns": 5, "direct_steps": 3,
          "surge": "quick"}  # fmt: skip
@@ -158,17 +160,15 @@ def judge(raw: dict[str, Trials], calibration: dict[str, Trials], cfg: Benchmark
             "calibration_success": float(calibration[name].success.mean()),
             "masked_calibration_success": float(calibration[masked(name)].success.mean()),
         }  # fmt: skip
-    blind = [*BLIND, *(masked(m) for m in ODOUR)]
-
-    def pick(names: list[str], on: dict[str, Trials]) -> dict:
+    def pick(names: tuple[str, ...], on: dict[str, Trials]) -> dict:
         best = max(names, key=lambda m: float(on[m].success.mean()))  # the first of ties, in report order
         return {"policy": best, "success": float(raw[best].success.mean()),
                 "calibration_success": float(calibration[best].success.mean())}  # fmt: skip
 
-    ceiling, best = pick(blind, calibration), pick(list(ODOUR), calibration)
+    ceiling, best = pick(CEILING_CANDIDATES, calibration), pick(ODOUR, calibration)
     rules = {"ceiling": ceiling["success"] <= cfg.ceiling_max, "odour": best["success"] >= cfg.odour_min}
-    return {"policies": rows, "blind_ceiling": ceiling, "highest_blind_on_test": pick(blind, raw),
-            "best_odour": best, "highest_odour_on_test": pick(list(ODOUR), raw), "rules": rules}  # fmt: skip
+    return {"policies": rows, "blind_ceiling": ceiling, "highest_blind_on_test": pick(CEILING_CANDIDATES, raw),
+            "best_odour": best, "highest_odour_on_test": pick(ODOUR, raw), "rules": rules}  # fmt: skip
 
 
 def evaluate_task(spec: Task, config: SearchConfig, cfg: BenchmarkConfig, detection: DetectionMap,
@@ -210,7 +210,7 @@ def valid_unit(unit: dict, name: str, trials: int) -> bool:
     another task's copied over it) is computed again."""
     if unit["task"] != name or unit["best_odour"]["policy"] not in ODOUR:
         return False
-    if unit["blind_ceiling"]["policy"] not in (*BLIND, *(masked(m) for m in ODOUR)):
+    if unit["blind_ceiling"]["policy"] not in CEILING_CANDIDATES:
         return False
     for policy in POLICIES:
         row = unit["policies"][policy]
@@ -262,10 +262,6 @@ def load_policy(spec: str):
         raise ValueError(f"--policy = {spec!r}: cannot import it ({err})") from None
 
 
-#: The names of the memory features' numbers (their parameters are not in an actor's file).
-MEMORY_NAMES = ("t_since", "travel_up", "travel_cross", "C_trace")
-
-
 def observations_for(names: tuple[str, ...], config: SearchConfig) -> tuple[str, ...]:
     """The observation features whose names, in order, are ``names`` (an actor's inputs) in ``config``'s world."""
     from odor_marl.world.observations import FEATURES
@@ -290,8 +286,11 @@ def score_policy(args: Namespace) -> str:
     cfg = tree["benchmark"]
     policy, configure = load_policy(args.policy), None
     if hasattr(policy, "actor"):  # an actor reads the observations it was trained on
+        from odor_marl.world.observations import MEMORY_FEATURES
+
         inputs = tuple(policy.actor.config.input_names)
-        if not set(inputs).isdisjoint(MEMORY_NAMES) or policy.action_model != "levy":
+        read = observations_for(inputs, make_config(task(cfg.tasks[0]).test))
+        if not set(read).isdisjoint(MEMORY_FEATURES) or policy.action_model != "levy":
             raise ValueError(f"{args.policy} reads memory features or acts in the {policy.action_model!r} model, whose "
                              "settings (memory_threshold, max_turn, ...) its file does not hold: score it from Python "
                              "with odor_marl.benchmark.score(..., configure=) (docs/benchmark.md)")  # fmt: skip

@@ -203,17 +203,17 @@ def _merge(folder: Path, config: PlumeConfig, starts: range, realisations: int, 
     digests = np.lib.format.open_memmap(folder / "digests.npy", mode="w+", dtype=np.uint8,
                                         shape=(realisations, _DIGEST_BYTES))  # fmt: skip
     for r in range(realisations):
-        digests[r] = realisation_digest(first_seed + r, out["puffs"], out["n_live"], out["wind"], r)
+        digests[r] = realisation_digest(first_seed + r, out["puffs"][:, r], out["n_live"][r], out["wind"][:, r])
     for array in (*out.values(), digests):
         array.flush()
     return width
 
 
-def realisation_digest(seed: int, puffs: np.ndarray, n_live: np.ndarray, wind: np.ndarray, r: int) -> np.ndarray:
-    """(16,) uint8: BLAKE2b of the plume seed (int64) and realisation ``r``'s puff, live-count and wind slices
+def realisation_digest(seed: int, puffs: np.ndarray, n_live: np.ndarray, wind: np.ndarray) -> np.ndarray:
+    """(16,) uint8: BLAKE2b of the plume seed (int64) and one realisation's puff, live-count and wind slices
     (their bytes as stored, little-endian on x86-64), so a realisation is tied to its seed."""
     h = hashlib.blake2b(np.int64(seed).tobytes(), digest_size=_DIGEST_BYTES)
-    for part in (puffs[:, r], n_live[r], wind[:, r]):
+    for part in (puffs, n_live, wind):
         h.update(np.ascontiguousarray(part).data)
     return np.frombuffer(h.digest(), dtype=np.uint8)
 
@@ -366,8 +366,7 @@ class BankPlume(PuffQueries):
             puffs, wind = self.bank.puffs[:, r], self.bank.wind[:, r]  # (5, T + 1, W), (2, T + 1, n_x + 2, n_y + 2)
             live = np.arange(puffs.shape[2]) < self.bank.n_live[r][:, None]  # (T + 1, W)
             x, y, _, r_sq, source = (field[live] for field in puffs)
-            digest = realisation_digest(self.bank.first_seed + int(r), self.bank.puffs, self.bank.n_live,
-                                        self.bank.wind, int(r))  # fmt: skip
+            digest = realisation_digest(self.bank.first_seed + int(r), puffs, self.bank.n_live[r], wind)
             problems = {
                 "non-finite states": not (np.isfinite(puffs[: _R_SQ + 1]).all() and np.isfinite(wind).all()),
                 f"a wind above {wind_limit:.3g} m/s": bool(np.abs(wind).max(initial=0.0) > wind_limit),

@@ -112,10 +112,7 @@ class Belief:
         post = np.where(checked, 0.0, p * like.prod(axis=2))
         total = post.sum(axis=(2, 3), keepdims=True)
         p = np.where(total > 0, post / np.where(total > 0, total, 1.0), p)
-        if worlds is None:
-            self.p, self.found, self.found_at = p, found, found_at
-        else:
-            self.p[rows], self.found[rows], self.found_at[rows] = p, found, found_at
+        self.p[rows], self.found[rows], self.found_at[rows] = p, found, found_at
 
     def span(self) -> float:
         """The arena's diagonal (m): the bound of every offset and spread ``features`` gives."""

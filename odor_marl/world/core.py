@@ -21,6 +21,7 @@ Finished robots keep their pose, readings and last observation, and receive zero
 
 from __future__ import annotations
 
+import copy
 import inspect
 from collections.abc import Sequence
 
@@ -34,7 +35,14 @@ from odor_marl.world.actions import decode, rescale, upwind_direction
 from odor_marl.world.belief import BELIEF_FEATURES, world_belief
 from odor_marl.world.config import SearchConfig
 from odor_marl.world.core_kernel import ALL_FOUND, FOUND, LEFT, RUNNING, STATUS, TRUNCATED  # noqa: F401  (exported)
-from odor_marl.world.observations import feature_bounds, feature_names, memory_start, memory_update, observe
+from odor_marl.world.observations import (
+    MEMORY_FEATURES,
+    feature_bounds,
+    feature_names,
+    memory_start,
+    memory_update,
+    observe,
+)
 
 _START, _LEVY, _SENSOR = range(3)  # robot random streams (global stream numbers 3-5)
 #: The arrays the numpy step binds anew after the plume step (the compiled one copies them, then writes in place).
@@ -84,10 +92,14 @@ class SearchCore:
         self.n_robots = config.n_robots
         self.sources = np.asarray(self.plume.source_positions, dtype=float)  # (K, 2)
         self.obs_bounds = feature_bounds(config)
-        self.memory = bool({"since_detection", "travel", "trace"} & set(config.observations))  # kept only if observed
-        # the "belief" feature's state (odor_marl.world.belief), and a twin that only ever misses (blind observations)
+        self.memory = bool(set(MEMORY_FEATURES) & set(config.observations))  # kept only if observed
+        # the "belief" feature's state (odor_marl.world.belief), a twin that only ever misses (blind observations,
+        # sharing its map and grid) and the feature's columns of the observation
         self.belief = world_belief(config) if "belief" in config.observations else None
-        self.blind_belief = world_belief(config) if self.belief is not None else None
+        self.blind_belief = copy.copy(self.belief)
+        if self.belief is not None:
+            first = feature_names(config).index(BELIEF_FEATURES[0])
+            self._belief_cols = slice(first, first + len(BELIEF_FEATURES))
         self.obs_size = self.obs_bounds[0].size
         self.t = np.zeros(batch_size, dtype=np.int64)  # (B,) steps since each world's reset
         self._kernel_args: tuple | None = None  # the config as the compiled step's arguments, made on first use
@@ -281,7 +293,7 @@ class SearchCore:
             self._check_finite()
         if self.belief is not None:  # the kernel leaves the belief's columns to numpy
             self._update_beliefs(np.flatnonzero(act.any(axis=1)))
-            cols = self._belief_columns()
+            cols = self._belief_cols
             low, high = self.obs_bounds[0][cols], self.obs_bounds[1][cols]
             value = np.clip(self.belief.features(self.pos, self.heading), low, high).astype(np.float32)
             self.obs[..., cols] = np.where(act[..., None], value, self.obs[..., cols])
@@ -294,12 +306,6 @@ class SearchCore:
             hit = self.reading > self.config.belief_threshold
             self.belief.update(self.pos, self.active, hit, rows)
             self.blind_belief.update(self.pos, self.active, np.zeros_like(hit), rows)
-
-    def _belief_columns(self) -> slice:
-        """The observation's columns of the "belief" feature."""
-        names = feature_names(self.config)
-        first = names.index(BELIEF_FEATURES[0])
-        return slice(first, first + len(BELIEF_FEATURES))
 
     def blind_observation(self) -> np.ndarray:
         """(B, N, D) the observations a robot that has never smelled anything would have now (``observe``)."""

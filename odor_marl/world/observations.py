@@ -133,6 +133,10 @@ FEATURES: dict[str, Feature] = {
 }
 
 
+#: The features that are the robot's own memory (``memory_update`` keeps them).
+MEMORY_FEATURES = ("since_detection", "travel", "trace")
+
+
 def _belief_names() -> tuple[str, ...]:
     from odor_marl.world.belief import BELIEF_FEATURES  # the belief needs the config and the detection maps
 
