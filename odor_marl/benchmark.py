@@ -14,12 +14,13 @@ the standard table, ``write_result`` the JSON file.
 A policy is an ``odor_marl.evaluation.controller.Controller`` (batched: ``act(obs (B, N, D), sensed)``), or a
 callable from a PettingZoo observation dict ``{"robot_0": obs, ...}`` (the running robots' float32
 observations) to an action dict in the task's action model (``policy_for`` wraps it; one call per world and
-step, as an env would make). Only numpy is needed.
+step, as an env would make), or a mapping from task name to either (a learned actor trained per task). Only numpy
+is needed.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -86,13 +87,17 @@ def reference(path: str | Path = REFERENCE) -> dict | None:
     return data if isinstance(data, dict) and data.get("format") == "odor_marl.benchmark_reference" else None
 
 
-def score(policy: Controller | Callable, tasks: Iterable[str] = SUITE, trials: int = 500, seed_block: str = "test",
-          name: str = "policy", progress: bool = True,
-          configure: Callable[[SearchConfig], SearchConfig] | None = None) -> dict:  # fmt: skip
+Configure = Callable[[SearchConfig], SearchConfig]
+
+
+def score(policy: Controller | Callable | Mapping[str, Controller | Callable], tasks: Iterable[str] = SUITE,
+          trials: int = 500, seed_block: str = "test", name: str = "policy", progress: bool = True,
+          configure: Configure | Mapping[str, Configure] | None = None) -> dict:  # fmt: skip
     """``policy`` judged on ``trials`` trials of ``seed_block`` on each task (module docstring); the result dict.
     ``configure``: the robot's settings (``ROBOT_FIELDS``: what it observes, its action model) from each task's
     test config, e.g. those an actor was trained with; the world must stay the task's, and the v0 tasks never
-    show a robot its position."""
+    show a robot its position. ``policy`` and ``configure`` may be mappings from task name (one entry per task
+    of ``tasks``)."""
     if seed_block not in SEED_BLOCKS:
         raise ValueError(f"seed_block = {seed_block!r} is not one of {list(SEED_BLOCKS)}")
     first, most = SEED_BLOCKS[seed_block]
@@ -101,14 +106,15 @@ def score(policy: Controller | Callable, tasks: Iterable[str] = SUITE, trials: i
     tasks = list(tasks)
     for t in tasks:
         task(t)  # unknown names are refused by name
+    policies, configures = (_per_task(x, tasks, what) for x, what in ((policy, "policy"), (configure, "configure")))
     ref = reference() if seed_block == "test" else None
     rows = {}
     for t in tqdm(tasks, desc="tasks", disable=None if progress else True):
         spec = task(t)
         config = make_config(spec.test)
-        if configure is not None:
-            config = _same_world(config, configure(config), t)
-        controller = policy_for(policy, config)  # run_trials acts in the controller's action model
+        if configures[t] is not None:
+            config = _same_world(config, configures[t](config), t)
+        controller = policy_for(policies[t], config)  # run_trials acts in the controller's action model
         got = run_trials(controller, config, trials, first)
         blind = run_trials(OdourBlind(controller, odour_columns(config)), config, trials, first)
         k, steps = int(got.success.sum()), got.finish_steps[got.success]
@@ -126,6 +132,17 @@ def score(policy: Controller | Callable, tasks: Iterable[str] = SUITE, trials: i
     return {"format": FORMAT, "version": VERSION, "policy": name, "package_version": __version__,
             "numerics": numerics.record(), "seed_block": seed_block, "task_versions": {t: t.rsplit("_", 1)[-1]
             for t in tasks}, "tasks": rows}  # fmt: skip
+
+
+def _per_task(value: Any, tasks: list[str], what: str) -> dict[str, Any]:
+    """``value`` for each of ``tasks``: its entry where ``value`` is a mapping by task name, else itself."""
+    if not isinstance(value, Mapping):
+        return dict.fromkeys(tasks, value)
+    missing, extra = sorted(set(tasks) - set(value)), sorted(set(value) - set(tasks))
+    if missing or extra:
+        raise ValueError(f"{what} by task must have one entry per task scored: "
+                         + "; ".join([f"missing {missing}"] * bool(missing) + [f"not scored {extra}"] * bool(extra)))
+    return dict(value)
 
 
 #: The settings of the robot rather than the world, which ``configure`` may change: what it observes (and the

@@ -52,6 +52,21 @@ def test_a_blind_callables_odour_share_is_zero_exactly_and_it_equals_its_control
         t: r["outcomes"] for t, r in result["tasks"].items()}  # fmt: skip
 
 
+def test_a_policy_per_task_meets_each_task_with_its_own_policy_and_settings():
+    """A mapping by task name: each task's row is that task's policy scored alone (with its own configure)."""
+    wide = lambda c: type(c)(**{**c.__dict__, "max_turn": 0.5})  # noqa: E731  a robot setting, per task
+    both = benchmark.score({TASKS[0]: upwind_callable, TASKS[1]: follower}, TASKS, trials=6, progress=False,
+                           configure={TASKS[0]: None, TASKS[1]: wide})  # fmt: skip
+    alone = [benchmark.score(upwind_callable, TASKS[:1], trials=6, progress=False),
+             benchmark.score(follower, TASKS[1:], trials=6, progress=False, configure=wide)]  # fmt: skip
+    assert both["tasks"] == {**alone[0]["tasks"], **alone[1]["tasks"]}
+    with pytest.raises(ValueError, match=r"policy by task must have one entry per task scored: missing \['search_team"):
+        benchmark.score({TASKS[0]: upwind_callable}, TASKS, trials=2, progress=False)
+    with pytest.raises(ValueError, match=r"configure by task .*not scored \['search_far_v0'\]"):
+        benchmark.score(upwind_callable, TASKS[:1], trials=2, progress=False,
+                        configure={TASKS[0]: None, "search_far_v0": None})  # fmt: skip
+
+
 def test_a_damaged_result_is_refused_naming_the_field():
     good = benchmark.score(upwind_callable, TASKS[:1], trials=4, progress=False)
     row = good["tasks"][TASKS[0]]

@@ -1,0 +1,57 @@
+"""Score a learning study's actors, one per task, on the benchmark's test trials and write their leaderboard row.
+
+    python scripts/leaderboard_actor.py --study results/learning_a --study results/learning_b --arm dagger \
+        --seed 0 --name "memory MCOTSK, DAgger clone (seed 0)" --out docs/leaderboard/memory_dagger_seed0.json
+    python scripts/leaderboard.py
+
+``odor-marl study learning`` trains an actor per task and seed; each arm's ``arms/ARM/stage.json`` holds the
+robot's settings it was trained and judged with (``test_env``: its observations, the ``wind`` action model, the
+memory threshold), which ``configure`` gives back to ``odor_marl.benchmark.score``. Every task of the suite must be
+found in one of the ``--study`` folders; the row then meets the same 500 test trials as every other row, and its
+success on each task is the study's own figure for that seed and arm (the same actor, config and trials).
+"""
+
+from __future__ import annotations
+
+import odor_marl  # noqa: F401  isort: skip  (first: it pins numpy's and torch's code paths)
+import argparse
+import sys
+from pathlib import Path
+
+from experiments.training import method_file
+from mcofis.controller import ActorController
+from mcofis.model import MCOTSK
+from odor_marl.benchmark import SUITE, result_table, score, write_result
+from odor_marl.io import read_json
+from odor_marl.world.config import SearchConfig, make_config
+
+
+def study_actor(studies: list[Path], name: str, arm: str, seed: int) -> tuple[ActorController, SearchConfig]:
+    """Task ``name``'s actor of ``arm`` and ``seed`` from the first study folder that holds it, and its test env."""
+    for study in studies:
+        sub = study / name / f"seed_{seed}" / "arms" / method_file(arm)
+        stage = read_json(sub / "stage.json")
+        if isinstance(stage, dict) and "test_env" in stage and (sub / "actor.pt").is_file():
+            return ActorController(MCOTSK.load(sub / "actor.pt")), make_config(stage["test_env"])
+    raise SystemExit(f"error: no study folder of {[str(s) for s in studies]} holds {name}/seed_{seed}/arms/"
+                     f"{method_file(arm)} (actor.pt and its stage.json)")  # fmt: skip
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--study", type=Path, action="append", required=True, help="a learning study's folder")
+    parser.add_argument("--arm", required=True, help="the arm, e.g. dagger or 'dagger + ppo'")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--name", required=True, help="the row's name on the leaderboard")
+    parser.add_argument("--out", type=Path, required=True, help="the result file (docs/leaderboard/NAME.json)")
+    args = parser.parse_args(argv)
+    found = {t: study_actor(args.study, t, args.arm, args.seed) for t in SUITE}
+    result = score({t: a for t, (a, _) in found.items()}, SUITE, name=args.name,
+                   configure={t: (lambda c, e=env: e) for t, (_, env) in found.items()})  # fmt: skip
+    write_result(args.out, result)
+    print(result_table(result) + f"\n-> {args.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
