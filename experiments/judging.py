@@ -100,6 +100,35 @@ def valid_blind_search(chosen: dict) -> bool:
             and all(0.0 <= r <= 1.0 for r in rates))  # fmt: skip
 
 
+#: The position-aware blind families (``baselines.sweep``): name -> maker of controllers from a config's arena.
+POSITIONED = {"lawnmower": tuning.lawnmower, "billiard": tuning.billiard}
+
+
+def positioned_grids() -> dict[str, np.ndarray]:
+    """The position-aware blind search's candidates: lawnmowers (lane 2-32 m, upwind or downwind, either side
+    first, wall margin 0.5-5 m: 192) and billiards (every 5 degrees from upwind, the same margins: 432)."""
+    margins = (0.5, 1.0, 2.0, 3.0, 4.0, 5.0)
+    return {"lawnmower": tuning.product((2.0, 4.0, 6.0, 8.0, 12.0, 16.0, 24.0, 32.0), (1.0, 0.0), (1.0, -1.0),
+                                        margins),
+            "billiard": tuning.product(np.radians(np.arange(-180, 180, 5)), margins)}  # fmt: skip
+
+
+def search_positioned(config: SearchConfig, trials: int = 200, plumes: list | None = None) -> dict:
+    """The best of each position-aware blind family on ``trials`` calibration trials (as ``search_blind``)."""
+    plumes = list(record_batches(config, trials, BENCHMARK_FIRST)) if plumes is None else plumes
+    out = {}
+    for name, grid in positioned_grids().items():
+        success = tuning.score_grid(POSITIONED[name](config), grid, config, trials, BENCHMARK_FIRST, plumes)
+        params, rate = tuning.best(grid, success)
+        out[name] = {"params": params.tolist(), "calibration_success": rate, "candidates": len(grid)}
+    return out
+
+
+def positioned_policies(config: SearchConfig, chosen: dict) -> dict[str, Controller]:
+    """The chosen position-aware blind policies (``search_positioned``'s result) as controllers."""
+    return {name: make(config)(np.array(chosen[name]["params"])) for name, make in POSITIONED.items()}
+
+
 def ceiling(blind_success: dict[str, float]) -> dict:
     """The best of the blind policies' success rates: {"policy", "success"}."""
     best = max(blind_success, key=blind_success.get)

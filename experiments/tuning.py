@@ -16,6 +16,7 @@ import numpy as np
 
 from baselines.constant import ConstantAction
 from baselines.surge_cast import SurgeCast
+from baselines.sweep import Boustrophedon, WallBilliard
 from odor_marl.evaluation.controller import Controller
 from odor_marl.evaluation.monte_carlo import RECORD_BATCH, record_batches, run_trials
 from odor_marl.world.actions import LEVY_BOUNDS, direct_action, levy_action
@@ -56,6 +57,29 @@ def constant_direct(params: np.ndarray) -> ConstantAction:
 def constant_wind(params: np.ndarray) -> ConstantAction:
     """Constant wind-model actions from rows (heading offset from upwind in rad, step in m), (P,) or (B, P)."""
     return ConstantAction("wind", direct_action(params[..., 0], params[..., 1]))
+
+
+def lawnmower(config: SearchConfig) -> Callable[[np.ndarray], Boustrophedon]:
+    """Boustrophedon sweeps of ``config``'s arena from rows (lane spacing in m, upwind 1 or 0, first side +1 or
+    -1, wall margin in m), (P,) or (B, P)."""
+    p = config.plume
+
+    def make(params: np.ndarray) -> Boustrophedon:
+        return Boustrophedon((p.x_min, p.x_max, p.y_min, p.y_max), params[..., 0], params[..., 1], params[..., 2],
+                             config.max_turn, config.max_step, params[..., 3])  # fmt: skip
+
+    return make
+
+
+def billiard(config: SearchConfig) -> Callable[[np.ndarray], WallBilliard]:
+    """Wall-reflecting walks of ``config``'s arena from rows (angle from upwind in rad, wall margin in m)."""
+    p = config.plume
+
+    def make(params: np.ndarray) -> WallBilliard:
+        return WallBilliard((p.x_min, p.x_max, p.y_min, p.y_max), params[..., 0], config.max_turn, config.max_step,
+                            params[..., 1])  # fmt: skip
+
+    return make
 
 
 #: Surge-and-cast's search axes: detection threshold (reading units), surge steps after a detection, the
