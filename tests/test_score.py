@@ -179,6 +179,49 @@ def test_an_sb3_and_a_torchrl_policy_are_scored_through_their_adapters():
         assert np.allclose(batched.path, alone.path, rtol=1e-6) and (batched.path > 0).all()
 
 
+def test_the_rllib_adapter_normalises_then_takes_the_deterministic_action():
+    """``RLlibPolicy`` on a stand-in RLModule (the real one is scored in the RLlib venv, scripts/rllib_score.py):
+    per-agent (x - mean) / divisor clipped, one call for every robot, the deterministic action clipped to [-1, 1]."""
+    import torch
+
+    from odor_marl.evaluation.controller import Sensed
+    from odor_marl.integrations.rllib import RLlibPolicy
+
+    class Gaussian:  # RLlib's inference distribution: inputs are [mean, log_std]; the deterministic action the mean
+        def __init__(self, inputs):
+            self.inputs = inputs
+
+        @classmethod
+        def from_logits(cls, inputs):
+            return cls(inputs)
+
+        def to_deterministic(self):
+            return self
+
+        def sample(self):
+            return self.inputs[:, :2]
+
+    class Module:
+        calls = []
+
+        def forward_inference(self, batch):
+            self.calls.append(batch["obs"].clone())
+            x = batch["obs"]
+            return {"action_dist_inputs": torch.cat([x[:, :2] * 3, torch.zeros_like(x[:, :2])], dim=1)}
+
+        def get_inference_action_dist_cls(self):
+            return Gaussian
+
+    norm = {"robot_0": (np.array([1.0, 2.0, 0.0]), np.array([2.0, 0.5, 1.0]), 10.0),
+            None: (np.zeros(3), np.ones(3), 0.0)}  # fmt: skip
+    policy = RLlibPolicy(Module(), "direct", norm)
+    obs = np.array([[[3.0, 2.25, 40.0], [0.1, -0.2, 5.0]]], dtype=np.float32)  # (B = 1, N = 2, D = 3)
+    actions = policy.act(obs, Sensed(None, None, None, None))
+    seen = Module.calls[-1].numpy()
+    assert np.allclose(seen, [[1.0, 0.5, 10.0], [0.1, -0.2, 5.0]])  # robot_0 normalised and clipped; robot_1 as is
+    assert np.allclose(actions, [[[1.0, 1.0], [0.3, -0.6]]]) and actions.shape == (1, 2, 2)
+
+
 def test_configure_may_change_the_robot_but_not_the_world(tmp_path, capsys):
     from dataclasses import replace
 
