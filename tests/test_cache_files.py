@@ -108,6 +108,20 @@ def test_a_benchmark_unit_is_this_tasks_and_its_rates_follow_its_outcomes():
     assert not valid_unit(unit, "search_lateral_v0", 4)
 
 
+def test_a_report_without_a_benchmark_run_compares_with_the_shipped_reference_on_its_own_trials(tmp_path):
+    from experiments.studies.memory_report import benchmark_unit
+    from odor_marl.benchmark import reference
+
+    shipped = reference()["tasks"]["search_far_v0"]
+    assert benchmark_unit(str(tmp_path), "search_far_v0", 500) == shipped  # no run in tmp_path: the reference rows
+    assert shipped["blind_ceiling"]["success"] == pytest.approx(0.22)
+    assert benchmark_unit(str(tmp_path), "search_far_v0", 40) is None  # other trials: no comparison
+    folder = tmp_path / "tasks" / "search_lateral_v0"
+    folder.mkdir(parents=True)
+    (folder / "unit.json").write_text(json.dumps(_unit()))
+    assert benchmark_unit(str(tmp_path), "search_lateral_v0", 4) == _unit()  # a run of the study's own trials first
+
+
 def _damaged_map(tmp_path, **fields):
     """The stored map of search_lateral_v0 with ``fields`` replaced, saved and loaded as a user's file would be."""
     from dataclasses import replace

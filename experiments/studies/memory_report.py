@@ -20,6 +20,7 @@ import numpy as np
 from experiments.judging import masked
 from experiments.paper.report import over_seeds, paired_over_seeds
 from experiments.studies.benchmark import valid_unit
+from odor_marl.benchmark import reference
 from odor_marl.evaluation.monte_carlo import mcnemar
 from odor_marl.io import atomic_path, read_json, write_json
 
@@ -29,12 +30,16 @@ TARGET = {"ceiling": 0.30, "odour": 0.30, "infotaxis": -0.05}
 
 def benchmark_unit(folder: str, name: str, trials: int) -> dict | None:
     """Task ``name``'s unit of the ``odor-marl benchmark`` run in ``folder`` on ``trials`` test trials (the study's
-    own, so every comparison is on the same trials), or None: no run there, or one of other trials or damaged."""
+    own, so every comparison is on the same trials); without a run there, the benchmark's shipped reference rows
+    (``odor_marl.benchmark.reference``, the same per-task keys) when they hold ``trials`` test trials; else None."""
     unit = read_json(Path(folder) / "tasks" / name / "unit.json")
     try:
-        return unit if valid_unit(unit, name, trials) else None
+        if valid_unit(unit, name, trials):
+            return unit
     except (KeyError, TypeError, ValueError, AttributeError, IndexError):
-        return None
+        pass
+    entry = ((reference() or {}).get("tasks") or {}).get(name)
+    return entry if isinstance(entry, dict) and entry.get("test_trials") == trials else None
 
 
 def judge_arms(units: list[dict], bench: dict | None, clone: str = "bc") -> tuple[dict, float | None, dict]:
