@@ -7,14 +7,16 @@ as in every preset). Both act in the ``direct`` model (a turn from the heading, 
 ``Sensed.position``. Each world may have its own parameters (arrays of shape (B,)), so a search scores all its
 candidates in one batch, as ``ConstantAction`` does.
 
-- ``Boustrophedon``: crosswind lanes ``lane`` m apart, from the robot's start x, progressing upwind
+- ``Boustrophedon``: crosswind lanes ``lane`` m apart, from the team's mean start x, progressing upwind
   (``upwind`` True) or downwind, turning back at the walls (the lane positions reflect between the walls'
-  margins); the first lane is swept towards +y (``first`` +1) or -y (-1). Robot n of a team starts its lanes
-  ``n * lane / N`` further along, so a team's lanes interleave. Waypoints: the end of lane k, then the same end of
-  lane k + 1, then its other end, ...; each step heads for the current waypoint at up to ``max_step``.
+  margins); the first lane is swept towards +y (``first`` +1) or -y (-1). Robot n of a team of N sweeps its
+  lanes ``n * lane / N`` further along, so a team's lanes interleave. Waypoints: the end of lane k, then the same
+  end of lane k + 1, then its other end, ...; each step heads for the current waypoint at up to ``max_step``.
 - ``WallBilliard``: a straight walk at ``angle`` rad from upwind (the heading counter-clockwise from -x) that
   reflects specularly off the arena's walls ``margin`` m inside them (a billiard: deterministic, and it never
-  leaves the arena).
+  leaves the arena). A robot that starts outside the margins walks on until it meets them going outward.
+
+A heading more than ``max_turn`` away is turned towards without a step (a robot never steps the wrong way).
 """
 
 from __future__ import annotations
@@ -55,9 +57,10 @@ class _Positioned:
         """(B, N, 2) direct actions heading for ``target`` (B, N, 2) m at up to ``max_step``."""
         delta = target - sensed.position
         distance = np.hypot(delta[..., 0], delta[..., 1])
-        turn = wrap_angle(np.arctan2(delta[..., 1], delta[..., 0]) - sensed.heading)
-        turn = np.clip(turn, -self.max_turn, self.max_turn)
-        return direct_action(turn, np.minimum(distance, self.max_step), self.max_turn, self.max_step)
+        wanted = wrap_angle(np.arctan2(delta[..., 1], delta[..., 0]) - sensed.heading)
+        turn = np.clip(wanted, -self.max_turn, self.max_turn)
+        step = np.where(turn == wanted, np.minimum(distance, self.max_step), 0.0)  # out of reach: turn in place
+        return direct_action(turn, step, self.max_turn, self.max_step)
 
 
 class Boustrophedon(_Positioned):
@@ -95,8 +98,8 @@ class Boustrophedon(_Positioned):
         return np.stack([self.lane_x(k + across), end], axis=-1)
 
     def act(self, obs: np.ndarray, sensed: Sensed) -> np.ndarray:
-        if self.x0 is None:
-            self.x0 = sensed.position[..., 0].copy()
+        if self.x0 is None:  # the team's mean start x: one origin per world, so the robots' lanes interleave
+            self.x0 = sensed.position[..., 0].mean(axis=1, keepdims=True)
         for _ in range(2):  # a reached waypoint gives way to the next (a lane change can be of length 0)
             delta = self.target() - sensed.position
             self.waypoint += np.hypot(delta[..., 0], delta[..., 1]) < REACHED
@@ -122,7 +125,7 @@ class WallBilliard(_Positioned):
         high = np.array([self.x_max, self.y_max]) - self.margin[..., None]
         end = sensed.position + self.max_step * self.velocity
         for _ in range(2):  # a step shorter than the inner arena reflects at most once per axis
-            over, under = end > high, end < low
+            over, under = (end > high) & (self.velocity > 0), (end < low) & (self.velocity < 0)  # outward only
             end = np.where(over, 2 * high - end, np.where(under, 2 * low - end, end))
             self.velocity = np.where(over | under, -self.velocity, self.velocity)
         # the robot heads straight for the folded end point (its distance is at most max_step)

@@ -59,10 +59,18 @@ def constant_wind(params: np.ndarray) -> ConstantAction:
     return ConstantAction("wind", direct_action(params[..., 0], params[..., 1]))
 
 
+def _arena_along_the_wind(config: SearchConfig):
+    """``config``'s plume, whose mean wind must blow towards +x (the walks' frame)."""
+    if config.plume.wind_direction != 0.0:
+        raise ValueError(f"the position-aware walks need the mean wind along +x (wind_direction = 0), got "
+                         f"{config.plume.wind_direction}")  # fmt: skip
+    return config.plume
+
+
 def lawnmower(config: SearchConfig) -> Callable[[np.ndarray], Boustrophedon]:
     """Boustrophedon sweeps of ``config``'s arena from rows (lane spacing in m, upwind 1 or 0, first side +1 or
     -1, wall margin in m), (P,) or (B, P)."""
-    p = config.plume
+    p = _arena_along_the_wind(config)
 
     def make(params: np.ndarray) -> Boustrophedon:
         return Boustrophedon((p.x_min, p.x_max, p.y_min, p.y_max), params[..., 0], params[..., 1], params[..., 2],
@@ -73,7 +81,7 @@ def lawnmower(config: SearchConfig) -> Callable[[np.ndarray], Boustrophedon]:
 
 def billiard(config: SearchConfig) -> Callable[[np.ndarray], WallBilliard]:
     """Wall-reflecting walks of ``config``'s arena from rows (angle from upwind in rad, wall margin in m)."""
-    p = config.plume
+    p = _arena_along_the_wind(config)
 
     def make(params: np.ndarray) -> WallBilliard:
         return WallBilliard((p.x_min, p.x_max, p.y_min, p.y_max), params[..., 0], config.max_turn, config.max_step,

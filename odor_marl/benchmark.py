@@ -15,12 +15,14 @@ A policy is an ``odor_marl.evaluation.controller.Controller`` (batched: ``act(ob
 callable from a PettingZoo observation dict ``{"robot_0": obs, ...}`` (the running robots' float32
 observations) to an action dict in the task's action model (``policy_for`` wraps it; one call per world and
 step, as an env would make), or a mapping from task name to either (a learned actor trained per task). Only numpy
-is needed.
+is needed. On the v0 tasks a controller never sees its position (``Sensed.position`` is None): their source is
+fixed, so a position is a map to it (a blind walk tuned to it reaches 92-100 %: ``scripts/position_blind.py``).
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable, Iterable, Mapping
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -71,6 +73,19 @@ class CallablePolicy:
         return out
 
 
+class Positionless:
+    """``controller`` that never sees its position (``Sensed.position`` None), as the v0 tasks require."""
+
+    def __init__(self, controller: Controller) -> None:
+        self.controller, self.action_model = controller, controller.action_model
+
+    def reset(self, batch_size: int, n_robots: int) -> None:
+        self.controller.reset(batch_size, n_robots)
+
+    def act(self, obs: np.ndarray, sensed: Sensed) -> np.ndarray:
+        return self.controller.act(obs, replace(sensed, position=None))
+
+
 def policy_for(policy: Controller | Callable, config: SearchConfig) -> Controller:
     """``policy`` as a ``Controller`` for ``config``'s task (a callable acts in the task's action model)."""
     if all(hasattr(policy, k) for k in ("act", "reset", "action_model")):
@@ -115,6 +130,8 @@ def score(policy: Controller | Callable | Mapping[str, Controller | Callable], t
         if configures[t] is not None:
             config = _same_world(config, configures[t](config), t)
         controller = policy_for(policies[t], config)  # run_trials acts in the controller's action model
+        if t.endswith("_v0"):
+            controller = Positionless(controller)
         got = run_trials(controller, config, trials, first)
         blind = run_trials(OdourBlind(controller, odour_columns(config)), config, trials, first)
         k, steps = int(got.success.sum()), got.finish_steps[got.success]

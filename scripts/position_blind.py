@@ -3,7 +3,7 @@
 trials (``experiments.judging.search_positioned``), judged on its 500 test trials, beside the task's blind ceiling
 and space-aware infotaxis (the benchmark's reference rows, same test trials).
 
-    python scripts/position_blind.py                      # every task of the suite (~15 minutes on 2 cores)
+    python scripts/position_blind.py                      # every task of the suite (~8 minutes on 2 cores)
     python scripts/position_blind.py --tasks search_lateral_v0 --calibration 50 --test 100
     python scripts/position_blind.py --show results/position_blind.json   # the table of a finished run
 

@@ -53,18 +53,41 @@ def test_a_blind_callables_odour_share_is_zero_exactly_and_it_equals_its_control
 
 
 def test_a_policy_per_task_meets_each_task_with_its_own_policy_and_settings():
-    """A mapping by task name: each task's row is that task's policy scored alone (with its own configure)."""
-    wide = lambda c: type(c)(**{**c.__dict__, "max_turn": 0.5})  # noqa: E731  a robot setting, per task
+    """A mapping by task name: each task's row is that task's policy scored alone, with its own configure (one
+    the Levy policy feels: shorter steps)."""
+    short = lambda c: type(c)(**{**c.__dict__, "mu_bounds": (2.0, 3.0)})  # noqa: E731  a robot setting, per task
     both = benchmark.score({TASKS[0]: upwind_callable, TASKS[1]: follower}, TASKS, trials=6, progress=False,
-                           configure={TASKS[0]: None, TASKS[1]: wide})  # fmt: skip
+                           configure={TASKS[0]: None, TASKS[1]: short})  # fmt: skip
     alone = [benchmark.score(upwind_callable, TASKS[:1], trials=6, progress=False),
-             benchmark.score(follower, TASKS[1:], trials=6, progress=False, configure=wide)]  # fmt: skip
+             benchmark.score(follower, TASKS[1:], trials=6, progress=False, configure=short)]  # fmt: skip
     assert both["tasks"] == {**alone[0]["tasks"], **alone[1]["tasks"]}
+    unconfigured = benchmark.score(follower, TASKS[1:], trials=6, progress=False)["tasks"][TASKS[1]]
+    assert unconfigured != both["tasks"][TASKS[1]]  # the configure was applied
     with pytest.raises(ValueError, match=r"policy by task must have one entry per task scored: missing \['search_team"):
         benchmark.score({TASKS[0]: upwind_callable}, TASKS, trials=2, progress=False)
     with pytest.raises(ValueError, match=r"configure by task .*not scored \['search_far_v0'\]"):
         benchmark.score(upwind_callable, TASKS[:1], trials=2, progress=False,
                         configure={TASKS[0]: None, "search_far_v0": None})  # fmt: skip
+
+
+def test_a_scored_controller_never_sees_its_position_on_a_v0_task():
+    """A position is a map to a v0 task's fixed source (a tuned blind walk reaches 92-100 %), so ``score`` hides it."""
+
+    class Peek:
+        action_model = "levy"
+        seen: list = []
+
+        def reset(self, batch_size: int, n_robots: int) -> None:
+            pass
+
+        def act(self, obs, sensed):
+            self.seen.append(sensed.position)
+            return np.broadcast_to(levy_action(1.02, 1.0, 1.0), (*obs.shape[:2], 3)).copy()
+
+    benchmark.score(Peek(), TASKS, trials=2, progress=False)
+    assert Peek.seen and all(p is None for p in Peek.seen)
+    run_trials(Peek(), make_config("search_lateral_v0_test"), 2, 0)  # outside ``score`` the core supplies it
+    assert Peek.seen[-1] is not None
 
 
 def test_a_damaged_result_is_refused_naming_the_field():

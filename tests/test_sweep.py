@@ -13,29 +13,35 @@ import pytest
 
 from baselines.sweep import Boustrophedon, WallBilliard
 from experiments.judging import positioned_policies, search_positioned
-from odor_marl.evaluation.controller import OdourBlind, Sensed
+from odor_marl.evaluation.controller import Sensed
 from odor_marl.evaluation.monte_carlo import run_trials
 from odor_marl.world.actions import decode
 from odor_marl.world.config import make_config
 from odor_marl.world.core import LEFT
-from odor_marl.world.observations import odour_columns
 
 AREA = (0.0, 40.0, -10.0, 10.0)
 DIRECT = SimpleNamespace(action_model="direct", max_turn=np.pi, max_step=1.0)
 
 
-def walk(controller, start: tuple[float, float], heading: float, steps: int) -> np.ndarray:
-    """(steps + 1, 2) positions of one robot driven by ``controller`` with the direct model's kinematics."""
-    controller.reset(1, 1)
-    pos, head = np.array([[start]], dtype=float), np.array([[heading]])
-    path = [pos[0, 0].copy()]
+def drive(controller, starts: np.ndarray, steps: int, heading: float = np.pi) -> np.ndarray:
+    """(steps + 1, B, N, 2) positions of robots starting at ``starts`` (B, N, 2), driven by ``controller`` with the
+    direct model's kinematics."""
+    b, n = starts.shape[:2]
+    controller.reset(b, n)
+    pos, head = np.array(starts, dtype=float), np.full((b, n), heading)
+    path = [pos.copy()]
     for _ in range(steps):
-        sensed = Sensed(np.zeros((1, 1)), np.zeros((1, 1)), np.zeros((1, 1, 2)), head, pos.copy())
-        action = controller.act(np.zeros((1, 1, 2)), sensed)
-        head, step = decode(action, head, np.zeros((1, 1)), np.zeros((1, 1, 2)), DIRECT)
+        sensed = Sensed(np.zeros((b, n)), np.zeros((b, n)), np.zeros((b, n, 2)), head, pos.copy())
+        action = controller.act(np.zeros((b, n, 2)), sensed)
+        head, step = decode(action, head, np.zeros((b, n)), np.zeros((b, n, 2)), DIRECT)
         pos = pos + step[..., None] * np.stack([np.cos(head), np.sin(head)], -1)
-        path.append(pos[0, 0].copy())
+        path.append(pos.copy())
     return np.array(path)
+
+
+def walk(controller, start: tuple[float, float], heading: float, steps: int) -> np.ndarray:
+    """(steps + 1, 2) positions of one robot driven by ``controller``."""
+    return drive(controller, np.array([[start]]), steps, heading)[:, 0, 0]
 
 
 def test_a_lawnmower_visits_its_waypoints_in_order():
@@ -68,16 +74,43 @@ def test_a_billiard_reflects_off_the_walls_and_never_leaves_the_inner_arena():
     assert (np.diff(np.sign(steps[:, 0])) != 0).sum() >= 8  # it bounced between the crosswind walls
 
 
+def test_a_billiard_starting_outside_its_margins_comes_in_straight_and_one_heading_out_turns_back():
+    """A 3 m margin (inner |y| <= 7): from (20, -9.5) at -65 degrees from upwind (heading 115 degrees, inward) the
+    robot walks the straight line in, unreflected; at +65 degrees (heading 245, outward) it is turned back."""
+    angle = np.radians(-65)
+    path = walk(WallBilliard(AREA, angle=angle, margin=3.0), (20.0, -9.5), np.pi, 3)
+    line = np.array([20.0, -9.5]) + np.arange(4)[:, None] * np.array([np.cos(np.pi + angle), np.sin(np.pi + angle)])
+    assert np.allclose(path, line) and path[-1, 1] > -7  # in through the margin without a bounce
+    out = walk(WallBilliard(AREA, angle=-angle, margin=3.0), (20.0, -9.5), np.pi, 1)
+    assert out[1, 1] > -9.5  # heading out past the margin: reflected, so it moves back in
+
+
+def test_per_world_parameters_give_each_world_the_walk_it_gets_alone():
+    """Two worlds of two robots each with their own parameters: each world's path is the walk with its parameters
+    as scalars (a team's lanes start from the team's mean x)."""
+    starts = np.array([[[30.0, 2.0], [26.0, -3.0]], [[12.0, 5.0], [18.0, 1.0]]])
+    for make in (lambda p: Boustrophedon(AREA, p[0], p[1], p[2], margin=p[3]),
+                 lambda p: WallBilliard(AREA, p[0], margin=p[1])):  # fmt: skip
+        params = [np.array([4.0, 1.0, 1.0, 1.0]), np.array([6.0, 0.0, -1.0, 2.0])]
+        if make(params[0]).__class__ is WallBilliard:
+            params = [np.array([0.3, 1.0]), np.array([-1.1, 2.0])]
+        both = make(np.stack(params, axis=1))
+        paths = drive(both, starts, 40)
+        for b in range(2):
+            assert np.allclose(paths[:, b], drive(make(params[b]), starts[b : b + 1], 40)[:, 0])
+
+
 @pytest.mark.parametrize("name", ["search_lateral_v0", "search_team_v0"])
-def test_the_chosen_walks_are_blind_and_stay_in_the_arena(name):
+def test_the_chosen_walks_score_their_calibration_figure_and_stay_in_the_arena(name):
+    from odor_marl.seeds import BENCHMARK_FIRST
+
     config = make_config(f"{name}_test")
     chosen = search_positioned(config, trials=8)
     assert {k: v["candidates"] for k, v in chosen.items()} == {"lawnmower": 192, "billiard": 432}
-    for policy in positioned_policies(config, chosen).values():
-        alone = run_trials(policy, config, 12, 0)
-        masked = run_trials(OdourBlind(policy, odour_columns(config)), config, 12, 0)
-        assert np.array_equal(alone.success, masked.success) and np.array_equal(alone.steps, masked.steps)
-        assert not (alone.status == LEFT).any()
+    for family, policy in positioned_policies(config, chosen).items():
+        again = run_trials(policy, config, 8, BENCHMARK_FIRST)
+        assert again.success.mean() == chosen[family]["calibration_success"]
+        assert not (run_trials(policy, config, 12, 0).status == LEFT).any()
 
 
 @pytest.mark.slow

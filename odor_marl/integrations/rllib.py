@@ -11,7 +11,8 @@ the algorithm's env-to-module pipeline holds a ``MeanStdFilter`` (``from_algorit
 standard deviations, per agent, and applies them without updating them: x' = clip((x - mean) / (std +
 SMALL_NUMBER), -clip, clip), RLlib's own arithmetic, equal to the filter's output with ``update=False``). Other
 env-to-module connectors are not replayed: ``from_algorithm`` refuses a pipeline that holds one beyond RLlib's
-defaults. RLlib pins its own gymnasium, so this runs in the ``rllib``
+defaults. Recurrent (stateful) modules, a policy mapping other than one module for every robot, and module-to-env
+connectors are not covered. RLlib pins its own gymnasium, so this runs in the ``rllib``
 extra's venv (``scripts/test_rllib.sh`` makes it and scores a trained policy).
 """
 
@@ -62,7 +63,12 @@ class RLlibPolicy:
             return obs
         out = np.empty_like(obs)
         for n in range(obs.shape[1]):
-            mean, divisor, clip = self.normalisers.get(f"robot_{n}", self.normalisers.get(None))
+            found = self.normalisers.get(f"robot_{n}", self.normalisers.get(None))
+            if found is None:
+                known = sorted(map(str, self.normalisers))
+                raise ValueError(f"no observation filter for robot_{n} (filters for {known}): score the policy on "
+                                 "tasks with the agents it was trained with")  # fmt: skip
+            mean, divisor, clip = found
             x = (obs[:, n] - mean) / divisor  # in the statistics' dtypes, then float32: the filter's order
             out[:, n] = np.clip(x, -clip, clip) if clip else x
         return out
