@@ -7,7 +7,7 @@ import json
 
 import pytest
 
-from experiments.studies.learning import ARMS, LearningConfig
+from experiments.studies.learning import ARMS, LearningConfig, learners_env
 
 
 @pytest.mark.slow
@@ -50,6 +50,38 @@ def test_the_learning_settings_are_checked_by_name():
         LearningConfig(tasks=("paper",))
     with pytest.raises(ValueError, match="budget"):
         LearningConfig(budget=0)
+    with pytest.raises(ValueError, match="reward"):
+        LearningConfig(reward="sparse")
+
+
+def test_with_no_early_exit_leaving_the_area_costs_every_steps_penalty():
+    """On ``search_team_v0`` (120 steps, -1 a step, -10 for leaving in Eq. 14 as the task sets it) a robot that
+    walks straight out of the area gets -120 instead of -10 on its last step; nothing else changes."""
+    import numpy as np
+
+    from odor_marl import SearchCore
+    from odor_marl.world.actions import direct_action
+    from odor_marl.world.config import make_config
+    from odor_marl.world.core import LEFT
+
+    paper = make_config("search_team_v0", action_model="direct")
+    ours = learners_env(paper, "no early exit")
+    assert learners_env(paper, "paper") is paper and ours.boundary_penalty == -120.0
+    assert {k for k, v in ours.to_dict().items() if paper.to_dict()[k] != v} == {"boundary_penalty"}
+    last = {}
+    for name, config in (("paper", paper), ("ours", ours)):
+        core = SearchCore(config, 1)
+        core.reset(np.array([3]))
+        out = direct_action(np.full((1, 2), -np.pi / 2), np.ones((1, 2)))  # turn towards -y, full steps: out
+        last[name] = np.zeros((1, 2))  # each robot's reward on the step it left
+        for _ in range(60):
+            running = core.status != LEFT
+            _, reward, _, _ = core.step(out)
+            last[name] = np.where(running & (core.status == LEFT), reward, last[name])
+            out = direct_action(np.zeros((1, 2)), np.ones((1, 2)))
+            if (core.status == LEFT).all():
+                break
+    assert (core.status == LEFT).all() and np.allclose(last["paper"], -10.0) and np.allclose(last["ours"], -120.0)
 
 
 def test_the_training_plumes_are_the_live_plumes_of_the_training_seeds_cycled(tmp_path):

@@ -81,6 +81,10 @@ ARMS = ("bc", "dagger", "dagger + ddpg (paper)", "dagger + ddpg (horizon)", "dag
         "dagger + ppo (central value)", "dagger + es", "ppo only", "cem")  # fmt: skip
 #: The paper's world, calibrated (the teacher at the paper's ~85 %), beside the benchmark's tasks.
 PAPER_WORLD = "paper_calibrated"
+#: The learners' reward: "paper" (Eq. 14 as the task sets it: -10 for leaving the area, -1 a step) or "no early
+#: exit" (ours): leaving costs the step penalty of every step, ``boundary_penalty = step_penalty * max_steps``, so
+#: that ending an unsuccessful search by leaving the area is never worth more than searching to the step limit.
+REWARDS = ("paper", "no early exit")
 #: DDPG with a horizon that fits a task of 80-150 steps (the ``ddpg.*`` section's defaults in this study).
 HORIZON_DDPG = DDPGConfig(gamma=0.99, buffer_size=200_000, batch_size=128)
 
@@ -92,7 +96,7 @@ class LearningConfig:
     ``ddpg_worlds`` episodes at once) on ``training_plumes`` recorded plume realisations (0: a fresh live plume
     every episode), the curve's points, the calibration trials (the teacher's tuning,
     DAgger's stop and the curves), the CEM's (as the memory study's) and the test trials; ``benchmark``: the
-    ``odor-marl benchmark`` folder the report compares with."""
+    ``odor-marl benchmark`` folder the report compares with; ``reward``: the learners' (``REWARDS``)."""
 
     tasks: tuple[str, ...] = SUITE + (PAPER_WORLD,)
     seeds: int = 5
@@ -113,6 +117,7 @@ class LearningConfig:
     cem_elite: int = 6
     test_trials: int = 500
     benchmark: str = "results/benchmark"
+    reward: str = "paper"
     backend: str = "sequential"
     address: str | None = None
 
@@ -128,6 +133,7 @@ class LearningConfig:
         check_int("budget", self.budget, 1, 10**9)
         check_int("paper_budget", self.paper_budget, 1, 10**9)
         check_choice("backend", self.backend, BACKENDS)
+        check_choice("reward", self.reward, REWARDS)
 
     def memory(self) -> MemoryConfig:
         """The memory study's settings this study shares (teacher tuning, the CEM, the paper-budget DDPG arm)."""
@@ -177,6 +183,11 @@ def training_env(out: Path, name: str, env: SearchConfig, cfg: LearningConfig) -
         write_bank(path, env.plume, cfg.training_plumes, env.max_steps, env.step_duration,
                    first_seed=TRAINING_OFFSET + env.seed_offset)  # fmt: skip
     return replace(env, plume=replace(env.plume, model=f"bank:{path}"))
+
+
+def learners_env(env: SearchConfig, reward: str) -> SearchConfig:
+    """``env`` with the learners' ``reward`` (``REWARDS``)."""
+    return env if reward == "paper" else replace(env, boundary_penalty=env.step_penalty * env.max_steps)
 
 
 def _paper_grid_actor(seed: int) -> MCOTSK:
@@ -271,7 +282,7 @@ def run_unit(out: str, sections: tuple[tuple[str, object], ...], name: str, seed
         student, rounds = stage("dagger", lambda: _dagger(clone, pairs, w, score, teacher_score, tree, supervised,
                                                           seed))  # fmt: skip
         actors, results = {"bc": clone, "dagger": student}, {"bc": cloned, "dagger": rounds}
-        plumes = training_env(Path(out), name, train_env, cfg)
+        plumes = learners_env(training_env(Path(out), name, train_env, cfg), cfg.reward)
         jobs = {"dagger + ddpg (paper)": lambda: train_curve(student, plumes, DDPGConfig(), "ddpg", 4,
                                                              cfg.paper_budget, seed, score, cfg.curve_points)}
         for arm, (start, learner, algorithm, worlds) in learners(cfg, tree).items():
@@ -344,4 +355,4 @@ def run_study(args: Namespace) -> str:
     return (Path(out) / "report.md").read_text() + f"\ndone in {time.perf_counter() - t0:.0f} s -> {out}/report.md"
 
 
-__all__ = ["ARMS", "LearningConfig", "learning_study", "run_unit", "train_curve"]
+__all__ = ["ARMS", "REWARDS", "LearningConfig", "learners_env", "learning_study", "run_unit", "train_curve"]
