@@ -54,7 +54,10 @@ python scripts/leaderboard.py
 ```
 
 (`odor-marl --allow-import benchmark --policy module:callable --name NAME --out DIR` writes the same file as
-`DIR/score.json`.) A result of other trials or another seed block is refused: a row must meet the same trials
+`DIR/score.json`.) The memory MCOTSK rows are seed 0 of `odor-marl study learning`, one actor per task
+(`python scripts/leaderboard_actor.py --study DIR --arm ARM --seed 0 --name NAME --out docs/leaderboard/FILE.json`
+scores them and stops if their outcomes differ from the study's own); means over seeds are in [the reinforced
+stage](learning.md). A result of other trials or another seed block is refused: a row must meet the same trials
 as every other row.
 """
 
