@@ -67,10 +67,17 @@ def search_blind(config: SearchConfig, trials: int = 200, grids: BlindGrids = Bl
     """The best constant action of each model on ``trials`` calibration trials: {"blind levy" | "blind direct" |
     "blind wind": {"params", "calibration_success", "candidates"}}. ``plumes``: those trials' recorded batches,
     when the caller shares them."""
+    return _best_of_each(CONSTANTS, grids.grids(), config, trials, plumes)
+
+
+def _best_of_each(makers: dict, grids: dict[str, np.ndarray], config: SearchConfig, trials: int,
+                  plumes: list | None) -> dict:  # fmt: skip
+    """Per family ``name``: the row of ``grids[name]`` whose controllers (``makers[name](rows)``) succeed most on
+    ``trials`` calibration trials, {"params", "calibration_success", "candidates"}."""
     plumes = list(record_batches(config, trials, BENCHMARK_FIRST)) if plumes is None else plumes
     out = {}
-    for name, grid in grids.grids().items():
-        success = tuning.score_grid(CONSTANTS[name], grid, config, trials, BENCHMARK_FIRST, plumes)
+    for name, grid in grids.items():
+        success = tuning.score_grid(makers[name], grid, config, trials, BENCHMARK_FIRST, plumes)
         params, rate = tuning.best(grid, success)
         out[name] = {"params": params.tolist(), "calibration_success": rate, "candidates": len(grid)}
     return out
@@ -115,13 +122,8 @@ def positioned_grids() -> dict[str, np.ndarray]:
 
 def search_positioned(config: SearchConfig, trials: int = 200, plumes: list | None = None) -> dict:
     """The best of each position-aware blind family on ``trials`` calibration trials (as ``search_blind``)."""
-    plumes = list(record_batches(config, trials, BENCHMARK_FIRST)) if plumes is None else plumes
-    out = {}
-    for name, grid in positioned_grids().items():
-        success = tuning.score_grid(POSITIONED[name](config), grid, config, trials, BENCHMARK_FIRST, plumes)
-        params, rate = tuning.best(grid, success)
-        out[name] = {"params": params.tolist(), "calibration_success": rate, "candidates": len(grid)}
-    return out
+    makers = {name: make(config) for name, make in POSITIONED.items()}
+    return _best_of_each(makers, positioned_grids(), config, trials, plumes)
 
 
 def positioned_policies(config: SearchConfig, chosen: dict) -> dict[str, Controller]:
