@@ -1,7 +1,8 @@
 """The compiled ``SearchCore.step`` (``odor_marl.world.core_kernel``) is bit-identical to its numpy statement: every
 output and every piece of state after every step, on configs that reach every branch (the three action models,
-every observation feature, several robots and sources, the authors' reward, sensor noise, a detection threshold,
-partial resets), and it leaves the arrays a caller holds (the last observations) alone, as the numpy step does."""
+every observation feature, several robots and sources, the authors' reward and no shaping, sensor noise, a
+detection threshold, partial resets), and it leaves the arrays a caller holds (the last observations) alone, as
+the numpy step does."""
 
 from __future__ import annotations
 
@@ -23,6 +24,7 @@ CASES = {
                                                            "n_robots": 3, "n_neighbours": 2}),  # fmt: skip
     "authors' reward, noise, threshold": ("paper", {"reward": "authors", "sensor_noise": 0.5,
                                                     "detection_threshold": 0.05, "max_step": 2.0}),  # fmt: skip
+    "no shaping, team": ("search_team_v0", {"reward": "no shaping", "action_model": "direct"}),
     "multi_8x3, all found does not end": ("multi_8x3", {"end_when_all_found": False, "success_radius": 6.0}),
     **{f"every feature, {model}": ("search_team_v0", {"action_model": model, "observations": ALL_FEATURES,
                                                       "n_robots": 3, "n_neighbours": 2}) for model in ACTION_MODELS},

@@ -84,6 +84,35 @@ def test_with_no_early_exit_leaving_the_area_costs_every_steps_penalty():
     assert (core.status == LEFT).all() and np.allclose(last["paper"], -10.0) and np.allclose(last["ours"], -120.0)
 
 
+def test_without_shaping_a_step_pays_the_step_penalty_alone_wherever_the_odour_is():
+    """Upwind into the plume in the paper world: Eq. 14 pays -1 + C / C0 * cos (above -1 in odour), the
+    "no early exit, no shaping" reward exactly -1 on every step that neither finds the source nor leaves."""
+    import numpy as np
+
+    from odor_marl import SearchCore
+    from odor_marl.world.actions import direct_action
+    from odor_marl.world.config import make_config
+    from odor_marl.world.core import RUNNING
+
+    paper = make_config("paper", action_model="wind")  # action (0, 1): straight upwind, a full step
+    ours = learners_env(paper, "no early exit, no shaping")
+    assert ours.reward == "no shaping" and ours.boundary_penalty == paper.step_penalty * paper.max_steps
+    assert {k for k, v in ours.to_dict().items() if paper.to_dict()[k] != v} == {"boundary_penalty", "reward"}
+    rewards = {}
+    for name, config in (("paper", paper), ("ours", ours)):
+        core = SearchCore(config, 8)
+        core.reset(np.arange(8))
+        got = []
+        for _ in range(40):
+            running = core.status == RUNNING
+            _, reward, _, _ = core.step(direct_action(np.zeros((8, 1)), np.ones((8, 1))))
+            got.append(np.where(running & (core.status == RUNNING), reward, np.nan))  # ordinary steps only
+        rewards[name] = np.array(got)
+    ordinary = np.isfinite(rewards["ours"])
+    assert ordinary.sum() > 100 and np.array_equal(rewards["ours"][ordinary], np.full(ordinary.sum(), -1.0))
+    assert (rewards["paper"][np.isfinite(rewards["paper"])] > -1.0).any()  # the shaping term paid somewhere
+
+
 def test_the_training_plumes_are_the_live_plumes_of_the_training_seeds_cycled(tmp_path):
     """Episode e of seed s on a bank of M replays the live plume of training realisation (s * 10^6 + e) mod M,
     with the episode's own start; 0 realisations keep the live plume; a second call reuses the bank."""
@@ -125,3 +154,45 @@ def test_a_study_refuses_settings_of_the_wrong_shape_before_any_work(tmp_path, c
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and f"error: {setting.split('=')[0]} = " in err, err
     assert not (tmp_path / "out").exists()
+
+
+def _unit(seed: int, rates: dict[str, float]) -> dict:
+    """A hand-made learning-study unit on 100 test trials: each arm's success (and its masked twin at 10 %), the
+    trial outcomes that give them, flat curves."""
+    from experiments.judging import masked
+
+    rates = {**rates, **{masked(a): 0.1 for a in rates}}
+    curve = [{"robot_steps": s, "episodes": s, "success": 0.5, "return": -1.0} for s in (0, 10, 20)]
+    return {"task": "toy", "seed": seed, "teacher": {"calibration_success": rates["teacher"]}, "pairs": 1,
+            "bc_epochs": 1, "dagger": [{"round": 0}], "curves": {"dagger + ppo": curve}, "cem_history": [],
+            "seconds_per_arm": {a: 1.0 for a in rates if a != "teacher"}, "seconds": 1.0,
+            "success": rates, "outcomes": {a: [1] * round(100 * r) + [0] * (100 - round(100 * r))
+                                           for a, r in rates.items()}}  # fmt: skip
+
+
+@pytest.mark.parametrize("worst", [-0.04, -0.06])
+def test_the_verdict_over_worlds_counts_a_learner_that_beats_clone_and_teacher_and_is_stable(tmp_path, worst):
+    """20 hand-made seeds: PPO 10 points above its clone on every seed but one, which is ``worst`` below it. Above
+    the clone and the teacher at p < 0.05 either way; stable only when no seed is more than 5 points below."""
+    from experiments.studies.learning_report import verdict_rows, verdict_table
+    from odor_marl.io import write_json
+
+    study = tmp_path / "study"
+    write_json(study / "config.json", {"learning": {"benchmark": str(tmp_path / "none"), "test_trials": 100,
+                                                    "reward": "no early exit"}})  # fmt: skip
+    for s in range(20):
+        clone = 0.40 + 0.01 * (s % 3)
+        ppo = clone + (worst if s == 7 else 0.10)
+        write_json(study / "toy" / f"seed_{s}" / "unit.json",
+                   _unit(s, {"teacher": 0.45, "bc": clone, "dagger": clone, "dagger + ppo": ppo, "cem": 0.5}))
+    (row,) = verdict_rows(study)
+    assert row["world"] == "toy" and row["seeds"] == 20 and row["learner"] == "dagger + ppo"
+    assert row["vs_clone"]["mean"] == pytest.approx((19 * 0.10 + worst) / 20) and row["vs_clone"]["p_value"] < 0.05
+    assert row["vs_teacher"]["mean"] > 0 and row["vs_teacher"]["p_value"] < 0.05
+    assert row["lowest_vs_clone"] == pytest.approx(worst)
+    assert row["improves"] == (worst >= -0.05)
+    assert row["reaches_ceiling"]  # the CEM at 50 %, PPO at about 50.2 %
+    text = verdict_table([row])
+    assert ("1 of 1 judged (toy)" in text) == (worst >= -0.05)
+    with pytest.raises(ValueError, match="not a learning study"):
+        verdict_rows(tmp_path)

@@ -83,8 +83,10 @@ ARMS = ("bc", "dagger", "dagger + ddpg (paper)", "dagger + ddpg (horizon)", "dag
 PAPER_WORLD = "paper_calibrated"
 #: The learners' reward: "paper" (Eq. 14 as the task sets it: -10 for leaving the area, -1 a step) or "no early
 #: exit" (ours): leaving costs the step penalty of every step, ``boundary_penalty = step_penalty * max_steps``, so
-#: that ending an unsuccessful search by leaving the area is never worth more than searching to the step limit.
-REWARDS = ("paper", "no early exit")
+#: that ending an unsuccessful search by leaving the area is never worth more than searching to the step limit;
+#: "no early exit, no shaping" (ours) also drops Eq. 14's shaping term (``SearchConfig.reward = "no shaping"``): -1 a
+#: step until the source (+20) or the step limit, so the return counts only how soon a source is found.
+REWARDS = ("paper", "no early exit", "no early exit, no shaping")
 #: DDPG with a horizon that fits a task of 80-150 steps (the ``ddpg.*`` section's defaults in this study).
 HORIZON_DDPG = DDPGConfig(gamma=0.99, buffer_size=200_000, batch_size=128)
 
@@ -187,7 +189,10 @@ def training_env(out: Path, name: str, env: SearchConfig, cfg: LearningConfig) -
 
 def learners_env(env: SearchConfig, reward: str) -> SearchConfig:
     """``env`` with the learners' ``reward`` (``REWARDS``)."""
-    return env if reward == "paper" else replace(env, boundary_penalty=env.step_penalty * env.max_steps)
+    if reward == "paper":
+        return env
+    ours = replace(env, boundary_penalty=env.step_penalty * env.max_steps)
+    return ours if reward == "no early exit" else replace(ours, reward="no shaping")
 
 
 def _paper_grid_actor(seed: int) -> MCOTSK:

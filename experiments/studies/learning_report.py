@@ -8,7 +8,8 @@ learner from the clone: it beats the clone and the teacher (mean above, p < 0.05
 than 5 points below its own clone) and it reaches the class's ceiling (within 3 points of the CEM or above);
 and DAgger closes the cloning gap (within 2 points of the teacher). Each learner's curve (calibration success and
 mean training return against robot-steps, mean over seeds) is checked for a return that rises while success
-falls: a reward being gamed.
+falls: a reward being gamed. ``verdict_rows`` judges the worlds of several studies side by side
+(``scripts/learning_verdict.py``).
 """
 
 from __future__ import annotations
@@ -19,13 +20,15 @@ from pathlib import Path
 import numpy as np
 
 from experiments.studies.memory_report import benchmark_unit, judge_arms, pct, pts
-from odor_marl.io import atomic_path, write_json
+from odor_marl.io import atomic_path, read_json, write_json
 from odor_marl.plotting import new_figure, save_figure
 
 #: The arms that learn from the DAgger clone (the target's candidates).
 FROM_CLONE = ("dagger + ddpg (paper)", "dagger + ddpg (horizon)", "dagger + ppo", "dagger + ppo (central value)",
               "dagger + es")
 TARGET = {"stable": -0.05, "cem": -0.03, "dagger": -0.02}
+#: The target's first part, "the reinforced stage improves on the clone" (the CEM check is its second).
+IMPROVES = ("beats its clone (p < 0.05)", "beats its teacher (p < 0.05)", "no seed more than 5 points below its clone")
 
 
 def mean_curve(units: list[dict], arm: str) -> dict:
@@ -48,16 +51,17 @@ def summarise_task(units: list[dict], bench: dict | None) -> dict:
     for arm in (a for a in FROM_CLONE if a in rows):
         r = rows[arm]
         beats = {k: r[k]["mean"] > 0 and (r[k]["p_value"] or 1.0) < 0.05 for k in ("vs_clone", "vs_teacher")}
+        lowest = float((rate[arm] - rate["dagger"]).min())
         checks = {"beats its clone (p < 0.05)": beats["vs_clone"], "beats its teacher (p < 0.05)": beats["vs_teacher"],
-                  "no seed more than 5 points below its clone": bool((rate[arm] - rate["dagger"]).min()
-                                                                      >= TARGET["stable"])}  # fmt: skip
+                  "no seed more than 5 points below its clone": lowest >= TARGET["stable"]}  # fmt: skip
         if "cem" in rows:
             checks["within 3 points of the CEM or above"] = bool(r["success"]["mean"] - rows["cem"]["success"]["mean"]
                                                                   >= TARGET["cem"])  # fmt: skip
         curve = curves[arm]
         gamed = len(curve["return"]) > 2 and curve["return"][-1] > curve["return"][1] and \
             curve["success"][-1] < curve["success"][0]  # fmt: skip
-        verdicts[arm] = {"checks": checks, "met": all(checks.values()), "return_up_success_down": bool(gamed)}
+        verdicts[arm] = {"checks": checks, "met": all(checks.values()), "return_up_success_down": bool(gamed),
+                         "lowest_vs_clone": lowest}  # fmt: skip
     gap = rows["dagger"]["vs_teacher"]["mean"]
     return {"rows": rows, "blind_ceiling": ceiling, "infotaxis": info, "verdicts": verdicts, "curves": curves,
             "dagger_closes_gap": bool(gap >= TARGET["dagger"]), "bc_vs_teacher": rows["bc"]["vs_teacher"]["mean"],
@@ -140,3 +144,64 @@ def write_learning_report(out: Path, summary: dict, per_task: dict, cfg) -> Path
     with atomic_path(out / "report.md") as tmp:
         tmp.write_text(markdown(summary, cfg))
     return out / "report.md"
+
+
+def units_of(task: Path) -> list[dict]:
+    """The task folder's cached units, seed 0, 1, ... up to the first one missing (a study's seeds are a prefix)."""
+    units = []
+    while (unit := read_json(task / f"seed_{len(units)}" / "unit.json")) is not None:
+        units.append(unit)
+    return units
+
+
+def verdict_rows(study: Path) -> list[dict]:
+    """One row per world of the learning study in folder ``study`` (from its cached units, seed 0 up to the first
+    missing one): the seeds, the teacher and the DAgger clone, the best learner from the clone (one that *improves*,
+    else the highest mean success), its margins, its lowest seed against that seed's clone, the CEM where the study
+    ran it. The target's two parts apart: it *improves* (beats the clone and the teacher at p < 0.05, no seed more
+    than 5 points below its clone) and it *reaches the ceiling* (within 3 points of the CEM or above)."""
+    config = read_json(study / "config.json")
+    if not isinstance(config, dict) or "learning" not in config:
+        raise ValueError(f"{study} is not a learning study's folder (no config.json with a 'learning' section)")
+    learning = config["learning"]
+    rows = []
+    for task in sorted(p for p in study.iterdir() if p.is_dir()):
+        units = units_of(task)
+        if not units:
+            continue
+        bench = benchmark_unit(learning["benchmark"], task.name, learning["test_trials"])
+        t = summarise_task(units, bench)
+        learners = [a for a in FROM_CLONE if a in t["verdicts"]]
+        if not learners:
+            continue
+        improves = {a: all(t["verdicts"][a]["checks"][k] for k in IMPROVES) for a in learners}
+        best = max(learners, key=lambda a: (improves[a], t["rows"][a]["success"]["mean"]))
+        v, r = t["verdicts"][best], t["rows"][best]
+        cem = t["rows"].get("cem")
+        rows.append({"world": task.name, "study": study.name, "reward": learning.get("reward", "paper"),
+                     "seeds": len(units), "teacher": t["rows"]["teacher"]["success"],
+                     "dagger": t["rows"]["dagger"]["success"], "learner": best, "success": r["success"],
+                     "vs_clone": r["vs_clone"], "vs_teacher": r["vs_teacher"],
+                     "lowest_vs_clone": v["lowest_vs_clone"], "odour_share": r["odour_share"],
+                     "cem": None if cem is None else cem["success"], "improves": improves[best],
+                     "reaches_ceiling": v["checks"].get("within 3 points of the CEM or above"),
+                     "reward_gamed": v["return_up_success_down"]})  # fmt: skip
+    return rows
+
+
+def verdict_table(rows: list[dict]) -> str:
+    """``verdict_rows``' rows as a markdown table, and the count of worlds improved at 20 seeds or more."""
+    lines = ["| world | reward | seeds | teacher | DAgger | best learner from the clone | success | vs clone | "
+             "vs teacher | lowest seed vs clone | odour share | CEM | improves | reaches the CEM |",
+             "|---" * 14 + "|"]  # fmt: skip
+    for r in rows:
+        ceiling = "not run" if r["reaches_ceiling"] is None else ("yes" if r["reaches_ceiling"] else "no")
+        lines.append(f"| `{r['world']}` | {r['reward']} | {r['seeds']} | {pct(r['teacher'])} | {pct(r['dagger'])} | "
+                     f"{r['learner']} | {pct(r['success'])} | {pts(r['vs_clone'])} | {pts(r['vs_teacher'])} | "
+                     f"{100 * r['lowest_vs_clone']:+.1f} | {pts(r['odour_share'])} | {pct(r['cem'])} | "
+                     f"{'**yes**' if r['improves'] else 'no'} | {ceiling} |")  # fmt: skip
+    met = sorted({r["world"] for r in rows if r["improves"] and r["seeds"] >= 20})
+    worlds = sorted({r["world"] for r in rows})
+    lines += ["", f"Worlds where the reinforced stage improves on its clone and its teacher at 20 seeds or more: "
+                  f"{len(met)} of {len(worlds)} judged" + (f" ({', '.join(met)})" if met else "") + "."]  # fmt: skip
+    return "\n".join(lines) + "\n"

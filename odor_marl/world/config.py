@@ -42,7 +42,9 @@ def task_plume(**fields: Any) -> PlumeConfig:
     return PlumeConfig(**({"conc_cutoff": SENSOR_CUTOFF} | fields))
 
 
-REWARDS = ("paper", "authors")
+#: ``SearchConfig.reward``: Eq. 14, the authors' code of it, ours without the shaping term (the compiled step's codes
+#: are the indices).
+REWARDS = ("paper", "authors", "no shaping")
 
 
 @dataclass(frozen=True)
@@ -76,7 +78,8 @@ class SearchConfig:
 
     Reward (Eq. 14): ``success_reward`` at a source, ``boundary_penalty`` on leaving the area, else
     ``step_penalty`` + C / ``reward_c0`` * cos(theta_u - theta_a) ("paper"), or with the step length as
-    an extra factor, the authors' code ("authors"). Sensor: the plume's concentration without the puffs
+    an extra factor, the authors' code ("authors"), or ``step_penalty`` alone ("no shaping", ours: success
+    and leaving as in Eq. 14, no pay for heading upwind in odour). Sensor: the plume's concentration without the puffs
     beyond ``plume.conc_cutoff`` radii (default ``SENSOR_CUTOFF``, see ``task_plume``), additive Gaussian noise of std
     ``sensor_noise`` (reading units), then readings below ``detection_threshold`` read 0.
 

@@ -12,8 +12,8 @@ One robot step, for every robot still running:
 4. reward (Eq. 14) and outcome: within ``success_radius`` of a source not yet found -> ``success_reward``
    and done; outside the area -> ``boundary_penalty`` and done; else the shaping term
    step_penalty + C_{t+1} / C_0 * cos(theta_u - theta_a) (C_{t+1} the new reading, theta_a the new
-   heading, theta_u as in 1; times the step length for the "authors" variant); after ``max_steps``
-   steps the robot is truncated. With ``end_when_all_found``, the robots still running when the last
+   heading, theta_u as in 1; times the step length for the "authors" variant, none for "no shaping"); after
+   ``max_steps`` steps the robot is truncated. With ``end_when_all_found``, the robots still running when the last
    source is found end too (status "all_found").
 
 Finished robots keep their pose, readings and last observation, and receive zero reward.
@@ -33,7 +33,7 @@ from odor_marl.plume.rng import normal, stream_keys, uniform
 from odor_marl.world import core_kernel
 from odor_marl.world.actions import decode, rescale, upwind_direction
 from odor_marl.world.belief import BELIEF_FEATURES, world_belief
-from odor_marl.world.config import SearchConfig
+from odor_marl.world.config import REWARDS, SearchConfig
 from odor_marl.world.core_kernel import ALL_FOUND, FOUND, LEFT, RUNNING, STATUS, TRUNCATED  # noqa: F401  (exported)
 from odor_marl.world.observations import (
     MEMORY_FEATURES,
@@ -69,7 +69,7 @@ def kernel_arguments(config: SearchConfig) -> tuple:
                         np.exp(-config.step_duration / config.trace_tau), config.success_radius, p.x_min, p.x_max,
                         p.y_min, p.y_max, config.reward_c0, config.success_reward, config.boundary_penalty,
                         config.step_penalty], dtype=float)  # fmt: skip
-    flags = np.array([config.reward == "authors", config.end_when_all_found, config.max_steps], dtype=np.int64)
+    flags = np.array([REWARDS.index(config.reward), config.end_when_all_found, config.max_steps], dtype=np.int64)
     levy = (float(config.levy_min_step), float(config.max_step), float(config.max_turn))
     return core_kernel.MODEL_CODES[config.action_model], bounds, levy, features, scalars, flags
 
@@ -248,6 +248,8 @@ class SearchCore:
         gain = self.reading / cfg.reward_c0 * np.cos(upwind - self.heading)
         if cfg.reward == "authors":
             gain = gain * length
+        elif cfg.reward == "no shaping":
+            gain = np.zeros_like(gain)
         reward = np.where(reached, cfg.success_reward, np.where(outside, cfg.boundary_penalty, cfg.step_penalty + gain))
         reward = np.where(act, reward, 0.0)
 

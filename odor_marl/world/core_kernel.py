@@ -112,13 +112,13 @@ def settle(active, new_reading, new_wind, upwind, moved, length, pos, heading, r
 
     ``scalars``: memory_threshold, step_duration, memory_horizon, trace decay exp(-dt / tau), success_radius,
     x_min, x_max, y_min, y_max, reward_c0, success_reward, boundary_penalty, step_penalty; ``flags``: the
-    authors' reward, end_when_all_found, max_steps."""
+    reward's code (its index in ``odor_marl.world.config.REWARDS``), end_when_all_found, max_steps."""
     n_worlds, n_robots = active.shape
     n_sources = sources.shape[0]
     threshold, dt, horizon, decay, radius = scalars[0], scalars[1], scalars[2], scalars[3], scalars[4]
     x_min, x_max, y_min, y_max = scalars[5], scalars[6], scalars[7], scalars[8]
     c0, success, boundary, step_penalty = scalars[9], scalars[10], scalars[11], scalars[12]
-    authors, all_found_ends, max_steps = flags[0], flags[1], flags[2]
+    reward_code, all_found_ends, max_steps = flags[0], flags[1], flags[2]
     bad = -1
     for b in range(n_worlds):
         for n in range(n_robots):  # readings, wind, memory (core.step, observations.memory_update)
@@ -179,8 +179,10 @@ def settle(active, new_reading, new_wind, upwind, moved, length, pos, heading, r
         for n in range(n_robots):  # reward (Eq. 14) and status
             act = active[b, n]
             gain = reading[b, n] / c0 * math.cos(upwind[b, n] - heading[b, n])
-            if authors:
+            if reward_code == 1:  # "authors"
                 gain = gain * length[b, n]
+            elif reward_code == 2:  # "no shaping"
+                gain = 0.0
             r = success if reached[n] else (boundary if outside[n] else step_penalty + gain)
             reward[b, n] = r if act else 0.0
             if reached[n]:

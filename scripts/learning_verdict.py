@@ -1,0 +1,50 @@
+"""The reinforced stage's verdict over worlds: each world judged in the learning study that ran it.
+
+    python scripts/learning_verdict.py results/learning_paper20 results/learning_team_noexit \\
+        --out results/learning_verdict.md
+
+Every world (task folder) of every study folder given is judged as ``odor-marl study learning`` judges it, from
+its cached units and with the study's own reward setting (``experiments.studies.learning_report.verdict_rows``):
+the best learner from the clone, whether it improves on the clone and the teacher (p < 0.05, no seed more than 5
+points below its clone) and whether it reaches the CEM. Prints a markdown table and the count of worlds improved at
+20 seeds or more; ``--out`` also writes the table, ``--json`` the rows.
+"""
+
+from __future__ import annotations
+
+import odor_marl  # noqa: F401  isort: skip  (first: it pins numpy's and torch's code paths)
+import argparse
+import sys
+from pathlib import Path
+
+from experiments.studies.learning_report import verdict_rows, verdict_table
+from odor_marl.io import atomic_path, write_json
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("studies", type=Path, nargs="+", help="learning study folders")
+    parser.add_argument("--out", type=Path, help="also write the table here (markdown)")
+    parser.add_argument("--json", type=Path, help="also write the rows here")
+    args = parser.parse_args(argv)
+    for study in args.studies:
+        if not study.is_dir():
+            print(f"error: no study folder {study}", file=sys.stderr)
+            return 2
+    try:
+        rows = [row for study in args.studies for row in verdict_rows(study)]
+    except ValueError as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
+    text = verdict_table(rows)
+    print(text, end="")
+    if args.out:
+        with atomic_path(args.out) as tmp:
+            tmp.write_text(text)
+    if args.json:
+        write_json(args.json, rows)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
