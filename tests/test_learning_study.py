@@ -196,3 +196,16 @@ def test_the_verdict_over_worlds_counts_a_learner_that_beats_clone_and_teacher_a
     assert ("1 of 1 judged (toy)" in text) == (worst >= -0.05)
     with pytest.raises(ValueError, match="not a learning study"):
         verdict_rows(tmp_path)
+
+
+def test_the_study_report_says_when_the_ceiling_went_unchecked():
+    """Without a CEM arm the report's verdict names the unchecked ceiling; with one it does not."""
+    from experiments.studies.learning_report import markdown, summarise_task
+
+    for arms, unchecked in (({}, True), ({"cem": 0.5}, False)):
+        units = [_unit(s, {"teacher": 0.45, "bc": 0.40, "dagger": 0.40, "dagger + ppo": 0.50 + 0.01 * (s % 2), **arms})
+                 for s in range(4)]  # fmt: skip
+        text = markdown({"tasks": {"toy": summarise_task(units, None)}, "worlds_meeting_target": []},
+                        LearningConfig(seeds=4))  # fmt: skip
+        assert "dagger + ppo: target **met**" in text
+        assert ("the ceiling unchecked" in text) == unchecked

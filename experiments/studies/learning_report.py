@@ -127,6 +127,8 @@ def markdown(summary: dict, cfg) -> str:
             missed = [k for k, ok in v["checks"].items() if not ok]
             lines.append(f"- {arm}: target **{'met' if v['met'] else 'missed'}**"
                          + ("" if v["met"] else f" ({'; '.join(missed)})")
+                         + ("" if "within 3 points of the CEM or above" in v["checks"] else
+                            " (the CEM not run: the ceiling unchecked)")
                          + ("; its training return rose while its calibration success fell (reward gamed?)"
                             if v["return_up_success_down"] else ""))  # fmt: skip
         lines += [f"- DAgger {'closes' if t['dagger_closes_gap'] else 'does not close'} the cloning gap "
