@@ -27,10 +27,6 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", type=Path, help="also write the table here (markdown)")
     parser.add_argument("--json", type=Path, help="also write the rows here")
     args = parser.parse_args(argv)
-    for study in args.studies:
-        if not study.is_dir():
-            print(f"error: no study folder {study}", file=sys.stderr)
-            return 2
     try:
         rows = [row for study in args.studies for row in verdict_rows(study)]
     except ValueError as error:

@@ -29,6 +29,8 @@ FROM_CLONE = ("dagger + ddpg (paper)", "dagger + ddpg (horizon)", "dagger + ppo"
 TARGET = {"stable": -0.05, "cem": -0.03, "dagger": -0.02}
 #: The target's first part, "the reinforced stage improves on the clone" (the CEM check is its second).
 IMPROVES = ("beats its clone (p < 0.05)", "beats its teacher (p < 0.05)", "no seed more than 5 points below its clone")
+#: The target's second part, checked where the study ran the CEM.
+CEILING = "within 3 points of the CEM or above"
 
 
 def mean_curve(units: list[dict], arm: str) -> dict:
@@ -55,7 +57,7 @@ def summarise_task(units: list[dict], bench: dict | None) -> dict:
         checks = {"beats its clone (p < 0.05)": beats["vs_clone"], "beats its teacher (p < 0.05)": beats["vs_teacher"],
                   "no seed more than 5 points below its clone": lowest >= TARGET["stable"]}  # fmt: skip
         if "cem" in rows:
-            checks["within 3 points of the CEM or above"] = bool(r["success"]["mean"] - rows["cem"]["success"]["mean"]
+            checks[CEILING] = bool(r["success"]["mean"] - rows["cem"]["success"]["mean"]
                                                                   >= TARGET["cem"])  # fmt: skip
         curve = curves[arm]
         gamed = len(curve["return"]) > 2 and curve["return"][-1] > curve["return"][1] and \
@@ -127,7 +129,7 @@ def markdown(summary: dict, cfg) -> str:
             missed = [k for k, ok in v["checks"].items() if not ok]
             lines.append(f"- {arm}: target **{'met' if v['met'] else 'missed'}**"
                          + ("" if v["met"] else f" ({'; '.join(missed)})")
-                         + ("" if "within 3 points of the CEM or above" in v["checks"] else
+                         + ("" if CEILING in v["checks"] else
                             " (the CEM not run: the ceiling unchecked)")
                          + ("; its training return rose while its calibration success fell (reward gamed?)"
                             if v["return_up_success_down"] else ""))  # fmt: skip
@@ -186,7 +188,7 @@ def verdict_rows(study: Path) -> list[dict]:
                      "vs_clone": r["vs_clone"], "vs_teacher": r["vs_teacher"],
                      "lowest_vs_clone": v["lowest_vs_clone"], "odour_share": r["odour_share"],
                      "cem": None if cem is None else cem["success"], "improves": improves[best],
-                     "reaches_ceiling": v["checks"].get("within 3 points of the CEM or above"),
+                     "reaches_ceiling": v["checks"].get(CEILING),
                      "reward_gamed": v["return_up_success_down"]})  # fmt: skip
     return rows
 
