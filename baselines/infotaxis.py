@@ -53,14 +53,16 @@ def entropy(p: np.ndarray, axes: tuple[int, ...]) -> np.ndarray:
 
 
 class Infotaxis:
-    """``likelihood``: the task's ``DetectionMap``; ``area``: (x_min, x_max, y_min, y_max) of the arena."""
+    """``likelihood``: the task's ``DetectionMap``; ``area``: (x_min, x_max, y_min, y_max) of the arena; ``region``:
+    where the task draws its source (``SearchConfig.source_region``), the prior's support (None: the arena)."""
 
     action_model = "direct"
 
     def __init__(self, likelihood: DetectionMap, area: tuple[float, float, float, float], threshold: float,
                  success_radius: float = 2.0, cell: float | None = None, n_moves: int = 8, stay: bool = False,
-                 step: float = 1.0, cooperative: bool = True, space_aware: bool = False) -> None:  # fmt: skip
-        self.state = Belief(likelihood, area, threshold, success_radius, cell, cooperative)
+                 step: float = 1.0, cooperative: bool = True, space_aware: bool = False,
+                 region: tuple[float, float, float, float] | None = None) -> None:  # fmt: skip
+        self.state = Belief(likelihood, area, threshold, success_radius, cell, cooperative, region)
         self.map, self.threshold, self.table = likelihood, self.state.threshold, self.state.table
         self.log_w, self.log_m = np.log(self.table), np.log1p(-self.table)
         self.cell, self.xs, self.ys = self.state.cell, self.state.xs, self.state.ys

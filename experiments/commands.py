@@ -58,7 +58,7 @@ def plume_bank(args: argparse.Namespace) -> int:
     first = config.seed_offset if args.first_seed is None else args.first_seed
     n_steps = config.max_steps if args.steps is None else args.steps
     t0 = time.perf_counter()
-    path = write_bank(args.out, config.plume, args.realisations, n_steps, config.step_duration, first)
+    path = write_bank(args.out, config.plume_domain, args.realisations, n_steps, config.step_duration, first)
     mb = sum(f.stat().st_size for f in path.iterdir()) / 1e6
     print(f"wrote {path}: {args.realisations} realisations x {n_steps} steps of {config.step_duration:g} s, "
           f"{mb:.1f} MB ({mb / args.realisations:.2f} MB each) in {time.perf_counter() - t0:.1f} s; "

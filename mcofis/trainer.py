@@ -43,7 +43,7 @@ def _training_core(search: SearchConfig, cfg: TrainConfig, worlds: int, actor: M
     ``reuse_plume``)."""
     plume = None
     if cfg.reuse_plume and search.plume.model == "filament":  # one realisation: record it once
-        plume = RecordedPlume(search.plume, worlds, search.max_steps, search.step_duration)
+        plume = RecordedPlume(search.plume_domain, worlds, search.max_steps, search.step_duration)
     core = SearchCore(search, batch_size=worlds, plume=plume)
     if core.obs_size != actor.config.n_inputs:
         raise ValueError(f"the actor takes {actor.config.n_inputs} inputs but the observation has "

@@ -108,7 +108,7 @@ def infotaxis_for(config: SearchConfig, detection: DetectionMap, threshold: floa
     """Infotaxis in ``config``'s arena (cooperative when several robots share the world)."""
     p = config.plume
     return Infotaxis(detection, (p.x_min, p.x_max, p.y_min, p.y_max), threshold, config.success_radius,
-                     space_aware=space_aware)  # fmt: skip
+                     space_aware=space_aware, region=config.source_region)  # fmt: skip
 
 
 def calibrate(config: SearchConfig, cfg: BenchmarkConfig, detection: DetectionMap) -> dict:

@@ -182,7 +182,7 @@ def training_env(out: Path, name: str, env: SearchConfig, cfg: LearningConfig) -
         return env
     path = (out / name / f"plumes_{cfg.training_plumes}").resolve()
     if not (path / "bank.json").is_file():
-        write_bank(path, env.plume, cfg.training_plumes, env.max_steps, env.step_duration,
+        write_bank(path, env.plume_domain, cfg.training_plumes, env.max_steps, env.step_duration,
                    first_seed=TRAINING_OFFSET + env.seed_offset)  # fmt: skip
     return replace(env, plume=replace(env.plume, model=f"bank:{path}"))
 

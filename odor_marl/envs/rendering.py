@@ -16,7 +16,8 @@ def render_frame(core: SearchCore, trajectory: np.ndarray | None = None, world: 
     """One H x W x 3 uint8 frame of world ``world``; ``trajectory`` (T, N, 2) are the positions so far."""
     cfg = core.config
     fig, ax = new_figure(figsize=(8, 4.6), dpi=dpi)
-    draw_plume(ax, core.plume, world, config=cfg.plume, resolution=0.2, success_radius=cfg.success_radius)
+    draw_plume(ax, core.plume, world, config=cfg.plume, resolution=0.2, success_radius=cfg.success_radius,
+               offset=tuple(core.offset[world]))  # fmt: skip
     if trajectory is None:
         trajectory = core.pos[world][None]
     draw_robots(ax, trajectory, core.heading[world], core.active[world])

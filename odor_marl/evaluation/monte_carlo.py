@@ -101,9 +101,9 @@ def record_plume(config: SearchConfig, trials: int, seed: int = 0) -> PlumeModel
     realisations recorded at every robot step, any other model (``gaussian``, ``bank:PATH``, a registered
     one) built and reset to those trials."""
     if config.plume.model in ("filament", "recorded"):
-        plume = RecordedPlume(config.plume, trials, config.max_steps, config.step_duration)
+        plume = RecordedPlume(config.plume_domain, trials, config.max_steps, config.step_duration)
     else:
-        plume = make_plume(config.plume, trials, config.max_steps, config.step_duration)
+        plume = make_plume(config.plume_domain, trials, config.max_steps, config.step_duration)
     plume.reset(seed=seed + np.arange(trials) + config.seed_offset)
     return plume
 

@@ -28,17 +28,20 @@ def draw_plume(
     config: PlumeConfig | None = None,
     resolution: float = 0.1,
     success_radius: float = 2.0,
+    offset: tuple[float, float] = (0.0, 0.0),
 ) -> dict:
     """Draw one world on ``ax``: readings (log colour), wind arrows, sources with their success circle.
 
-    ``config`` gives the area (default: ``plume.config``). Returns the artists (``image``, ``quiver``)
-    and the grid (``xs``, ``ys``) so an animation can update them.
+    ``config`` gives the area (default: ``plume.config``); ``offset`` d (m) moves the plume, a point r of the area
+    showing the plume at r - d (a search world's drawn source, ``SearchConfig.source_region``). Returns the
+    artists (``image``, ``quiver``) and the grid (``xs``, ``ys``, of the area) so an animation can update them.
     """
+    dx, dy = offset
     cfg = config if config is not None else plume.config
     xs = np.arange(cfg.x_min, cfg.x_max + 1e-9, resolution)
     ys = np.arange(cfg.y_min, cfg.y_max + 1e-9, resolution)
     image = ax.imshow(
-        reading_field(plume, xs, ys, world),
+        reading_field(plume, xs - dx, ys - dy, world),
         origin="lower",
         extent=(cfg.x_min, cfg.x_max, cfg.y_min, cfg.y_max),
         cmap="Reds",
@@ -48,9 +51,9 @@ def draw_plume(
     gx = np.linspace(cfg.x_min, cfg.x_max, cfg.wind_grid[0])
     gy = np.linspace(cfg.y_min, cfg.y_max, cfg.wind_grid[1])
     mx, my = np.meshgrid(gx, gy, indexing="ij")
-    vel = wind_field(plume, mx, my, world)
+    vel = wind_field(plume, mx - dx, my - dy, world)
     quiver = ax.quiver(mx, my, vel[..., 0], vel[..., 1], angles="xy", scale_units="xy", scale=1.0, width=0.002)
-    for k, (sx, sy) in enumerate(plume.source_positions):
+    for k, (sx, sy) in enumerate(plume.source_positions + np.asarray(offset)):
         ax.add_patch(Circle((sx, sy), success_radius, facecolor="gold", alpha=0.25, zorder=2))
         ax.add_patch(Circle((sx, sy), success_radius, fill=False, edgecolor="goldenrod", zorder=2))
         ax.plot(sx, sy, marker="*", color="black", markersize=12, zorder=3, label="source" if k == 0 else None)

@@ -2,8 +2,9 @@
 a few numbers that summarise it in a robot's frame.
 
 The belief P is a posterior over the source position on a grid of ``cell`` m over the arena, uniform at the
-start, one per world and *group* (the whole team when ``cooperative``, else each robot alone). After each step
-it is multiplied by the likelihood of what every running robot of the group sensed at its position r: a hit
+start (over the cells that meet the task's ``source_region`` where it draws its source), one per world and
+*group* (the whole team when ``cooperative``, else each robot alone). After each step it is multiplied by the
+likelihood of what every running robot of the group sensed at its position r: a hit
 (reading above ``threshold``) with probability w(r - r0), or a miss with 1 - w, w being the task's
 ``DetectionMap``; cells within ``success_radius`` of a running robot are set to 0 (the source would have been
 found), and P is normalised. A robot that has stopped inside the arena found a source (the env stops robots
@@ -31,11 +32,13 @@ BELIEF_FEATURES = ("belief_entropy", "belief_along", "belief_left", "belief_spre
 
 class Belief:
     """``likelihood``: the task's ``DetectionMap``; ``area``: (x_min, x_max, y_min, y_max) of the arena (m);
-    ``cell``: the grid's cell (m; the map's by default). State after ``reset``: ``p`` (B, G, nx, ny), the found
-    sources ``found`` (B, G, N_g) and where ``found_at`` (B, G, N_g, 2)."""
+    ``cell``: the grid's cell (m; the map's by default); ``region``: (x_lo, x_hi, y_lo, y_hi) m where the source is
+    drawn (the prior is uniform over the cells that meet it; None: over the arena). State after ``reset``: ``p``
+    (B, G, nx, ny), the found sources ``found`` (B, G, N_g) and where ``found_at`` (B, G, N_g, 2)."""
 
     def __init__(self, likelihood: DetectionMap, area: tuple[float, float, float, float], threshold: float,
-                 success_radius: float = 2.0, cell: float | None = None, cooperative: bool = True) -> None:  # fmt: skip
+                 success_radius: float = 2.0, cell: float | None = None, cooperative: bool = True,
+                 region: tuple[float, float, float, float] | None = None) -> None:  # fmt: skip
         self.map, self.threshold = likelihood, float(threshold)
         self.table = likelihood.table(self.threshold)  # in [EPS, 1 - EPS]: both logarithms finite
         self.cell = likelihood.cell if cell is None else float(cell)
@@ -43,12 +46,20 @@ class Belief:
         self.radius, self.cooperative = success_radius, cooperative
         self.xs = np.arange(self.x_min + self.cell / 2, self.x_max, self.cell)  # cell centres (m)
         self.ys = np.arange(self.y_min + self.cell / 2, self.y_max, self.cell)
+        cells = len(self.xs) * len(self.ys)
+        if region is None:
+            self.prior = np.full((len(self.xs), len(self.ys)), 1.0 / cells)  # (nx, ny)
+        else:
+            half, (x_lo, x_hi, y_lo, y_hi) = self.cell / 2, region
+            meets = ((self.xs + half >= x_lo) & (self.xs - half <= x_hi))[:, None] & \
+                ((self.ys + half >= y_lo) & (self.ys - half <= y_hi))[None, :]  # fmt: skip
+            self.prior = meets / meets.sum()
 
     def reset(self, batch_size: int, n_robots: int) -> None:
         """A uniform belief per world and group, nothing found."""
         groups = 1 if self.cooperative else n_robots
-        cells = (len(self.xs), len(self.ys))
-        self.p = np.full((batch_size, groups, *cells), 1.0 / (cells[0] * cells[1]))  # (B, G, nx, ny)
+        self.p = np.repeat(self.prior[None, None], batch_size * groups, axis=0).reshape(
+            batch_size, groups, *self.prior.shape)  # (B, G, nx, ny)  # fmt: skip
         members = n_robots if self.cooperative else 1
         self.found_at = np.zeros((batch_size, groups, members, 2))  # where each robot of a group found a source
         self.found = np.zeros((batch_size, groups, members), dtype=bool)
@@ -72,8 +83,8 @@ class Belief:
         return dx * dx + dy * dy <= self.radius**2
 
     def restart(self, worlds: np.ndarray) -> None:
-        """Worlds ``worlds`` (indices) back to a uniform belief with nothing found; the others go on."""
-        self.p[worlds] = 1.0 / (len(self.xs) * len(self.ys))
+        """Worlds ``worlds`` (indices) back to the prior with nothing found; the others go on."""
+        self.p[worlds] = self.prior
         self.found[worlds], self.found_at[worlds] = False, 0.0
 
     def found_factor(self, pos: np.ndarray, found: np.ndarray | None = None,
@@ -165,4 +176,4 @@ def world_belief(config: SearchConfig) -> Belief:
                          f"thresholds {list(detection.thresholds)}")  # fmt: skip
     p = config.plume
     return Belief(detection, (p.x_min, p.x_max, p.y_min, p.y_max), config.belief_threshold, config.success_radius,
-                  cooperative=config.belief_team)  # fmt: skip
+                  cooperative=config.belief_team, region=config.source_region)  # fmt: skip

@@ -85,6 +85,13 @@ class SearchConfig:
 
     ``frozen_agents``: finished robots stay in ``agents`` as frozen, zero-reward agents until the episode
     ends (for libraries that need every agent every step); otherwise they leave, as PettingZoo asks.
+
+    ``source_region`` (ours; None, the paper's fixed source, by default): (x_lo, x_hi, y_lo, y_hi) in the area,
+    where each episode draws the first source uniformly (the others keep their offsets from it), so that a robot's
+    position tells nothing about where the source is. The world moves the plume with it: the plume is simulated
+    on ``plume_domain`` (``plume``'s area grown by whole wind-grid cells so that every drawn plume covers the
+    area) with its own sources, and a robot at r reads it at r - d, d being the episode's offset of the drawn
+    source from ``plume.sources[0]``.
     """
 
     plume: PlumeConfig = field(default_factory=task_plume)
@@ -122,6 +129,7 @@ class SearchConfig:
     sensor_noise: float = 0.0
     detection_threshold: float = 0.0
     frozen_agents: bool = False
+    source_region: tuple[float, float, float, float] | None = None
 
     def __post_init__(self) -> None:
         coerce_numbers(self)
@@ -133,6 +141,10 @@ class SearchConfig:
         if isinstance(self.observations, str):  # "concentration,concentration_change" from a command line
             names = tuple(o.strip() for o in self.observations.split(",") if o.strip())
             object.__setattr__(self, "observations", names)
+        if self.source_region is not None:
+            if not isinstance(self.source_region, list | tuple) or len(self.source_region) != 4:
+                raise ValueError(f"source_region must be (x_lo, x_hi, y_lo, y_hi) or None, got {self.source_region!r}")
+            object.__setattr__(self, "source_region", tuple(self.source_region))
         for name in ("start_x", "start_y", "mu_bounds", "alpha_bounds", "beta_bounds", "observations"):
             value = getattr(self, name)
             if not isinstance(value, list | tuple):
@@ -152,15 +164,26 @@ class SearchConfig:
         check_bool("start_mirror", self.start_mirror)
         if self.start_mirror:
             _check_interval("start_y (mirrored)", (-self.start_y[1], -self.start_y[0]), p.y_min, p.y_max)
+        if self.source_region is not None:
+            x_lo, x_hi, y_lo, y_hi = self.source_region
+            _check_interval("source_region (x)", (x_lo, x_hi), p.x_min, p.x_max)
+            _check_interval("source_region (y)", (y_lo, y_hi), p.y_min, p.y_max)
         boxes = [self.start_y, (-self.start_y[1], -self.start_y[0])] if self.start_mirror else [self.start_y]
-        for k, (sx, sy) in enumerate(p.sources):
+        for k, (bx_lo, bx_hi, by_lo, by_hi) in enumerate(self.source_boxes):
+            if self.source_region is not None and not (p.x_min < bx_lo and bx_hi < p.x_max and p.y_min < by_lo
+                                                       and by_hi < p.y_max):  # fmt: skip
+                raise ValueError(f"source_region={self.source_region} puts source {k} outside the area (it keeps its "
+                                 f"offset from source 0): it may lie anywhere in x in [{bx_lo}, {bx_hi}], y in "
+                                 f"[{by_lo}, {by_hi}]")  # fmt: skip
             for box in boxes:
-                gap = math.hypot(max(self.start_x[0] - sx, 0.0, sx - self.start_x[1]),
-                                 max(box[0] - sy, 0.0, sy - box[1]))  # fmt: skip
+                gap = math.hypot(max(self.start_x[0] - bx_hi, 0.0, bx_lo - self.start_x[1]),
+                                 max(box[0] - by_hi, 0.0, by_lo - box[1]))  # fmt: skip
                 if gap <= self.success_radius:
+                    where = (f"at {(bx_lo, by_lo)}" if self.source_region is None else
+                             f"(drawn in x in [{bx_lo}, {bx_hi}], y in [{by_lo}, {by_hi}])")  # fmt: skip
                     raise ValueError(
                         f"start box start_x={self.start_x}, start_y={box} comes within success_radius="
-                        f"{self.success_radius} of source {k} at {(sx, sy)}: robots could start at the source"
+                        f"{self.success_radius} of source {k} {where}: robots could start at the source"
                     )
         check_choice("action_model", self.action_model, tuple(ACTION_MODELS))
         _check_interval("mu_bounds", self.mu_bounds, 1.0, 100.0, open_low=True)
@@ -196,12 +219,40 @@ class SearchConfig:
         check_bool("frozen_agents", self.frozen_agents)
 
     @property
+    def source_boxes(self) -> tuple[tuple[float, float, float, float], ...]:
+        """Where each source can be, (x_lo, x_hi, y_lo, y_hi) per source (m): a point without ``source_region``."""
+        s0 = self.plume.sources[0]
+        if self.source_region is None:
+            return tuple((sx, sx, sy, sy) for sx, sy in self.plume.sources)
+        x_lo, x_hi, y_lo, y_hi = self.source_region
+        return tuple((x_lo + sx - s0[0], x_hi + sx - s0[0], y_lo + sy - s0[1], y_hi + sy - s0[1])
+                     for sx, sy in self.plume.sources)  # fmt: skip
+
+    @property
+    def plume_domain(self) -> PlumeConfig:
+        """The plume the world simulates: ``plume`` itself, or with ``source_region`` its area grown by whole cells
+        of its wind grid (the spacing, hence the wind scheme's stability, unchanged) until the plume read at r - d
+        covers the area for every offset d of the region, and its grid with them."""
+        p = self.plume
+        if self.source_region is None:
+            return p
+        (dx, dy), (s0x, s0y) = p.grid_spacing, p.sources[0]
+        x_lo, x_hi, y_lo, y_hi = self.source_region
+        grow = [math.ceil(max(extent, 0.0) / h - 1e-9) for extent, h in
+                ((x_hi - s0x, dx), (s0x - x_lo, dx), (y_hi - s0y, dy), (s0y - y_lo, dy))]  # fmt: skip
+        return replace(p, x_min=p.x_min - grow[0] * dx, x_max=p.x_max + grow[1] * dx, y_min=p.y_min - grow[2] * dy,
+                       y_max=p.y_max + grow[3] * dy,
+                       wind_grid=(p.wind_grid[0] + grow[0] + grow[1], p.wind_grid[1] + grow[2] + grow[3]))  # fmt: skip
+
+    @property
     def action_size(self) -> int:
         return len(ACTION_MODELS[self.action_model].names)
 
     def to_dict(self) -> dict[str, Any]:
         """Plain data (JSON/YAML friendly) that ``make_config`` accepts back."""
         d = {f.name: getattr(self, f.name) for f in fields(self) if f.name != "plume"}
+        if d["source_region"] is None:  # absent from a v0 config's dict, so its digests and stored configs stay
+            del d["source_region"]
         return {"plume": self.plume.to_dict(), **json.loads(json.dumps(d))}
 
 

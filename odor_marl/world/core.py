@@ -81,7 +81,7 @@ class SearchCore:
         """``plume``: a plume model of ``batch_size`` worlds; default the one ``config.plume.model`` names."""
         self.config = config
         if plume is None:
-            plume = make_plume(config.plume, batch_size, config.max_steps, config.step_duration)
+            plume = make_plume(config.plume_domain, batch_size, config.max_steps, config.step_duration)
         self.plume = plume
         # a plume that can leave worlds standing (``PlumeModel.advance``'s optional ``worlds``) advances only those
         # with a robot still running: a finished world's plume is never read again before its reset
@@ -90,7 +90,8 @@ class SearchCore:
             raise ValueError(f"plume.batch_size = {self.plume.batch_size} differs from batch_size = {batch_size}")
         self.batch_size = batch_size
         self.n_robots = config.n_robots
-        self.sources = np.asarray(self.plume.source_positions, dtype=float)  # (K, 2)
+        self.sources = np.asarray(self.plume.source_positions, dtype=float)  # (K, 2), where the plume releases
+        self.region = None if config.source_region is None else np.asarray(config.source_region, dtype=float)
         self.obs_bounds = feature_bounds(config)
         self.memory = bool(set(MEMORY_FEATURES) & set(config.observations))  # kept only if observed
         # the "belief" feature's state (odor_marl.world.belief), a twin that only ever misses (blind observations,
@@ -142,6 +143,9 @@ class SearchCore:
     def _robot_arrays(self) -> None:
         """Allocate the (B, N) and (B, K) state of the robots and sources."""
         b, n, k = self.batch_size, self.n_robots, len(self.sources)
+        # each world's sources in the area (B, K, 2) and its plume's offset d (B, 2): a robot at r reads the plume
+        # at r - d (``source_region``; without it d = 0 and the sources are the plume's)
+        self.offset, self.source_pos = np.zeros((b, 2)), np.repeat(self.sources[None], b, axis=0)
         self.pos, self.start, self.heading = np.zeros((b, n, 2)), np.zeros((b, n, 2)), np.zeros((b, n))
         self.path = np.zeros((b, n))
         self.steps = np.zeros((b, n), dtype=np.int64)
@@ -163,13 +167,18 @@ class SearchCore:
             flip = uniform(self._keys[rows, _START, None], 3 * n + np.arange(n, dtype=np.uint64)) < 0.5
             pos[..., 1] = np.where(flip, -pos[..., 1], pos[..., 1])
         heading = 2 * np.pi * u[..., 2] - np.pi if cfg.start_heading is None else float(cfg.start_heading)
+        if self.region is not None:  # two more numbers per world after the mirror's, so the starts are unchanged
+            v = uniform(self._keys[rows, _START, None], 4 * n + np.arange(2, dtype=np.uint64))
+            lo, hi = self.region[[0, 2]], self.region[[1, 3]]
+            self.offset[rows] = lo + v * (hi - lo) - self.sources[0]
+            self.source_pos[rows] = self.sources[None] + self.offset[rows, None]
         self.pos[rows], self.heading[rows], self.path[rows], self.steps[rows] = pos, heading, 0.0, 0
         self.status[rows], self.found_source[rows] = RUNNING, -1
         self.found_by[rows], self.found_step[rows] = -1, -1
         self.start[rows] = pos
         reading = self._sense()
         self.reading[rows], self.prev_reading[rows] = reading[rows], reading[rows]
-        self.wind[rows] = self.plume.wind_at(self.pos)[rows]
+        self.wind[rows] = self.plume.wind_at(self._in_plume(self.pos))[rows]
         if self.memory:
             memory_start(self, rows)
         self._check_finite()  # a damaged plume (a bank with NaN puffs) is refused at reset, not after a step
@@ -239,7 +248,7 @@ class SearchCore:
         reading = self._sense()
         self.prev_reading = np.where(act, self.reading, self.prev_reading)
         self.reading = np.where(act, reading, self.reading)
-        self.wind = np.where(act[..., None], self.plume.wind_at(self.pos), self.wind)
+        self.wind = np.where(act[..., None], self.plume.wind_at(self._in_plume(self.pos)), self.wind)
         if self.memory:
             memory_update(self, moved, upwind, act)
 
@@ -281,13 +290,13 @@ class SearchCore:
                          self.t, model, bounds, *levy, upwind, moved, length)  # fmt: skip
         self._advance_plume(act)
         self.t = self.t + 1
-        new_reading, new_wind = self._sense(), self.plume.wind_at(self.pos)
+        new_reading, new_wind = self._sense(), self.plume.wind_at(self._in_plume(self.pos))
         for name in _REBOUND + (_MEMORY if self.memory else ()):
             setattr(self, name, getattr(self, name).copy())
         reward, terminated, truncated = np.empty((b, n)), np.empty((b, n), bool), np.empty((b, n), bool)
         bad = core_kernel.settle(act, new_reading, new_wind, upwind, moved, length, self.pos, self.heading,
                                  self.reading, self.prev_reading, self.wind, self.memory, self.since, self.trace,
-                                 self.travel, self.travel_start, self.sources, self.found_by, self.found_step,
+                                 self.travel, self.travel_start, self.source_pos, self.found_by, self.found_step,
                                  self.found_source, self.status, self.steps, self.t, self.obs, features,
                                  cfg.n_neighbours, *self.obs_bounds, scalars, flags, reward, terminated,
                                  truncated)  # fmt: skip
@@ -333,7 +342,7 @@ class SearchCore:
         """(B, N) robots that reached a source not yet found (every robot there now finds it) and robots
         that left the area; records who found which source at which step."""
         cfg = self.config
-        offset = self.pos[:, :, None, :] - self.sources[None, None]
+        offset = self.pos[:, :, None, :] - self.source_pos[:, None]
         dist = np.sqrt((offset * offset).sum(axis=-1))  # (B, N, K), as np.linalg.norm computes it
         near = (dist <= cfg.success_radius) & (self.found_by[:, None, :] < 0) & act[..., None]
         reached = near.any(axis=-1)
@@ -348,10 +357,14 @@ class SearchCore:
         return reached, outside
 
     # ------------------------------------------------------------------------------------- sensing
+    def _in_plume(self, points: np.ndarray) -> np.ndarray:
+        """(B, Q, 2) points of the area -> where each world's plume is read for them, r - d (``source_region``)."""
+        return points if self.region is None else points - self.offset[:, None]
+
     def _sense(self) -> np.ndarray:
         """(B, N) readings at the robots: scaled concentration, additive noise, detection threshold."""
         cfg = self.config
-        reading = self.plume.concentration_at(self.pos) * self.plume.sensor_scale
+        reading = self.plume.concentration_at(self._in_plume(self.pos)) * self.plume.sensor_scale
         if cfg.sensor_noise > 0:
             reading = np.maximum(reading + cfg.sensor_noise * normal(self._keys[:, _SENSOR, None],
                                                                      self._robot_counters()), 0.0)  # fmt: skip

@@ -114,7 +114,7 @@ def settle(active, new_reading, new_wind, upwind, moved, length, pos, heading, r
     x_min, x_max, y_min, y_max, reward_c0, success_reward, boundary_penalty, step_penalty; ``flags``: the
     reward's code (its index in ``odor_marl.world.config.REWARDS``), end_when_all_found, max_steps."""
     n_worlds, n_robots = active.shape
-    n_sources = sources.shape[0]
+    n_sources = sources.shape[1]
     threshold, dt, horizon, decay, radius = scalars[0], scalars[1], scalars[2], scalars[3], scalars[4]
     x_min, x_max, y_min, y_max = scalars[5], scalars[6], scalars[7], scalars[8]
     c0, success, boundary, step_penalty = scalars[9], scalars[10], scalars[11], scalars[12]
@@ -158,7 +158,7 @@ def settle(active, new_reading, new_wind, upwind, moved, length, pos, heading, r
             reached[n] = False
             pick = -1
             for k in range(n_sources):
-                ox, oy = pos[b, n, 0] - sources[k, 0], pos[b, n, 1] - sources[k, 1]
+                ox, oy = pos[b, n, 0] - sources[b, k, 0], pos[b, n, 1] - sources[b, k, 1]
                 near = math.sqrt(ox * ox + oy * oy) <= radius and found_by[b, k] < 0 and active[b, n]
                 if near:
                     reached[n] = True
