@@ -55,6 +55,9 @@ nav:
       - search_far_v0: env/presets/search_far_v0.md
       - search_team_v0: env/presets/search_team_v0.md
       - search_two_sources_v0: env/presets/search_two_sources_v0.md
+      - search_far_v1: env/presets/search_far_v1.md
+      - search_meander_v1: env/presets/search_meander_v1.md
+      - search_team_v1: env/presets/search_team_v1.md
   - Controllers and evaluation: controllers.md
   - The paper:
       - Where its claim can hold: paper/index.md

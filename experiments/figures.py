@@ -18,6 +18,7 @@ from odor_marl.plume.protocol import PlumeModel
 from odor_marl.plume.render import draw_plume
 from odor_marl.world.actions import LEVY_BOUNDS, LEVY_NAMES
 from odor_marl.world.config import SearchConfig
+from odor_marl.world.sources import source_offsets
 
 
 def plot_losses(history: dict[str, list[float]], path: str | Path) -> Path:
@@ -77,7 +78,9 @@ def _trial_frame(plume: PlumeModel, trials: Trials, config: SearchConfig, trial:
     plume.reset(seed=trials.seeds + config.seed_offset)
     if step:
         plume.advance(step * config.step_duration)
-    draw_plume(ax, plume, trial, config=config.plume, resolution=0.1, success_radius=config.success_radius)
+    offset = source_offsets(config, trials.seeds[trial : trial + 1])[0]  # the drawn source's (source_region)
+    draw_plume(ax, plume, trial, config=config.plume, resolution=0.1, success_radius=config.success_radius,
+               offset=tuple(offset))  # fmt: skip
     running = step < trials.steps[trial]
     draw_robots(ax, trials.trajectory[: step + 1, trial], active=running)
     ax.set_title(f"{title}: trial {trial} (seed {trials.seeds[trial]}), step {step}")

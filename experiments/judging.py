@@ -126,6 +126,17 @@ def search_positioned(config: SearchConfig, trials: int = 200, plumes: list | No
     return _best_of_each(makers, positioned_grids(), config, trials, plumes)
 
 
+def describe_positioned(policy: str, params: list[float]) -> str:
+    """A chosen position-aware candidate in words: the lawnmower's lane, direction, first side and wall margin; the
+    billiard's angle from upwind and margin."""
+    if policy == "lawnmower":
+        lane, upwind, first, margin = params
+        return (f"lanes {lane:g} m, {'upwind' if upwind else 'downwind'}, {'+y' if first > 0 else '-y'} first, "
+                f"margin {margin:g} m")  # fmt: skip
+    angle, margin = params
+    return f"{np.degrees(angle):+.0f} deg from upwind, margin {margin:g} m"
+
+
 def positioned_policies(config: SearchConfig, chosen: dict) -> dict[str, Controller]:
     """The chosen position-aware blind policies (``search_positioned``'s result) as controllers."""
     return {name: make(config)(np.array(chosen[name]["params"])) for name, make in POSITIONED.items()}

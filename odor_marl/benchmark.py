@@ -44,8 +44,10 @@ VERSION = 1
 REFERENCE = Path(__file__).resolve().parent / "data" / "benchmark" / "reference_v0.json"
 #: Where each seed block starts on a task's test preset, and how many trials it holds.
 SEED_BLOCKS = {"test": (0, CALIBRATION_FIRST), "calibration": (BENCHMARK_FIRST, VALIDATION_FIRST - BENCHMARK_FIRST)}
-#: The tasks ``score`` runs by default: every task of the suite but the paper's reference task.
-SUITE = tuple(name for name, t in TASKS.items() if not t.reference)
+#: The tasks ``score`` runs by default: every v0 task of the suite but the paper's reference task (the reference
+#: rows are v0's; the v1 tasks, ``SUITE_V1``, have their own benchmark run).
+SUITE = tuple(name for name, t in TASKS.items() if not t.reference and t.suite == "v0")
+SUITE_V1 = tuple(name for name, t in TASKS.items() if t.suite == "v1")
 
 
 class CallablePolicy:

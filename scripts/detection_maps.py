@@ -16,11 +16,8 @@ import argparse
 import time
 
 from odor_marl.world.config import make_config
-from odor_marl.world.detection import DATA, estimate_detection_map, stored_path
+from odor_marl.world.detection import DATA, THRESHOLDS, estimate_detection_map, stored_path
 from odor_marl.world.tasks import TASKS
-
-#: Detection thresholds (reading units) the benchmark's infotaxis chooses among on calibration trials.
-THRESHOLDS = (0.03, 0.1, 0.3, 1.0)
 
 
 def main() -> None:

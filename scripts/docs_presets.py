@@ -46,6 +46,9 @@ SHORT = {
     "search_far_v0": "benchmark: the large arena, far lateral starts",
     "search_team_v0": "benchmark: two robots from far lateral starts",
     "search_two_sources_v0": "benchmark: three robots, two sources 16 m apart",
+    "search_far_v1": "benchmark v1: the source drawn per episode in a 25 x 20 m region, the position observed",
+    "search_meander_v1": "benchmark v1: search_far_v1 under the paper's meander",
+    "search_team_v1": "benchmark v1: two robots in search_far_v1's world, 50 steps",
 }
 TESTS = {"paper": ("paper_test", "paper_wide_test"), "paper_calibrated": ("paper_calibrated_test",)}
 
@@ -61,7 +64,7 @@ def _fmt(value) -> str:
 def differences(name: str) -> list[tuple[str, str, str]]:
     """(field, this preset's value, paper's value) for every field that differs from ``paper``."""
     this, ref = make_config(name).to_dict(), make_config("paper").to_dict()
-    rows = [(k, _fmt(v), _fmt(ref[k])) for k, v in this.items() if k != "plume" and v != ref[k]]
+    rows = [(k, _fmt(v), _fmt(ref.get(k))) for k, v in this.items() if k != "plume" and v != ref.get(k)]
     rows += [(f"plume.{k}", _fmt(v), _fmt(ref["plume"][k])) for k, v in this["plume"].items()
              if v != ref["plume"][k]]  # fmt: skip
     return rows
@@ -89,7 +92,9 @@ def page(name: str) -> str:
         "",
         "| | |",
         "|---|---|",
-        f"| robots / sources | {config.n_robots} / {len(p.sources)} at {_fmt(p.sources)} m |",
+        f"| robots / sources | {config.n_robots} / {len(p.sources)} at {_fmt(p.sources)} m |" if config.source_region
+        is None else f"| robots / sources | {config.n_robots} / {len(p.sources)}, drawn per episode in x "
+        f"{_fmt(config.source_region[:2])} m, y {_fmt(config.source_region[2:])} m (`source_region`) |",
         f"| arena | x {_fmt(p.x_min)}-{_fmt(p.x_max)} m, y {_fmt(p.y_min)}-{_fmt(p.y_max)} m |",
         f"| starts | x {_fmt(config.start_x)} m, y {_fmt(config.start_y)} m"
         + (" (either side)" if config.start_mirror else "")

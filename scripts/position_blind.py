@@ -21,9 +21,7 @@ import json
 import sys
 import time
 
-import numpy as np
-
-from experiments.judging import positioned_grids, positioned_policies, search_positioned
+from experiments.judging import describe_positioned, positioned_grids, positioned_policies, search_positioned
 from odor_marl import numerics
 from odor_marl.benchmark import SUITE, reference
 from odor_marl.evaluation.monte_carlo import run_trials, wilson_interval
@@ -35,24 +33,14 @@ HEADER = ("| task | lawnmower (chosen on calibration) | test (95 % CI) | billiar
           "test (95 % CI) | blind ceiling | space-aware infotaxis |\n" + "|---" * 7 + "|")  # fmt: skip
 
 
-def describe(policy: str, params: list[float]) -> str:
-    """A chosen candidate in words: the lawnmower's lane, direction, first side and margin; the billiard's angle."""
-    if policy == "lawnmower":
-        lane, upwind, first, margin = params
-        return (f"lanes {lane:g} m, {'upwind' if upwind else 'downwind'}, {'+y' if first > 0 else '-y'} first, "
-                f"margin {margin:g} m")  # fmt: skip
-    angle, margin = params
-    return f"{np.degrees(angle):+.0f} deg from upwind, margin {margin:g} m"
-
-
 def table_row(name: str, row: dict, ref: dict) -> str:
     """One task's line: each family's choice and test success, the reference's ceiling and infotaxis."""
     entry = ref.get(name, {})
     same = entry.get("test_trials") == len(next(iter(row.values()))["outcomes"])
     ceiling = f"{entry['blind_ceiling']['success']:.1%}" if same else "-"
     info = entry.get("policies", {}).get("space-aware infotaxis", {}).get("success") if same else None
-    cells = [f"{describe(p, r['params'])} | {r['test_success']:.1%} ({r['test_ci'][0]:.1%}-{r['test_ci'][1]:.1%})"
-             for p, r in row.items()]  # fmt: skip
+    cells = [f"{describe_positioned(p, r['params'])} | {r['test_success']:.1%} "
+             f"({r['test_ci'][0]:.1%}-{r['test_ci'][1]:.1%})" for p, r in row.items()]  # fmt: skip
     return f"| `{name}` | {' | '.join(cells)} | {ceiling} | {'-' if info is None else f'{info:.1%}'} |"
 
 

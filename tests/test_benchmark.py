@@ -14,7 +14,8 @@ from baselines.surge_cast import sweep_index
 from experiments import tuning
 from experiments.cli import main
 from experiments.judging import BLIND, BlindGrids, masked
-from experiments.studies.benchmark import POLICIES, QUICK, BenchmarkConfig, benchmark, judge
+from experiments.studies.benchmark import ODOUR, POLICIES, QUICK, BenchmarkConfig, benchmark, blind_names, judge
+from odor_marl.benchmark import SUITE, SUITE_V1
 from odor_marl.evaluation.controller import OdourBlind, Sensed
 from odor_marl.evaluation.monte_carlo import Trials, record_plume, run_trials
 from odor_marl.world.actions import levy_action
@@ -183,8 +184,27 @@ def test_tasks_are_valid_presets_with_disjoint_test_seeds():
         assert train.to_dict() | {"seed_offset": 0} == test.to_dict() | {"seed_offset": 0}
         assert task.why
         if not task.reference:
-            assert task.name.startswith("search_") and task.name.endswith("_v0")
-            assert "position" not in train.observations
+            assert task.name.startswith("search_") and task.name[-3:] in ("_v0", "_v1")
+            # v0 robots never see their position (the source is fixed); v1 robots do, and their source moves
+            assert ("position" in train.observations) == (task.suite == "v1") == (train.source_region is not None)
+
+
+def test_the_v1_tasks_judge_against_position_aware_blind_policies_too():
+    """A v1 task's blind set adds the lawnmower and the billiard; a v0 task's is unchanged; the ceiling may be
+    a position-aware policy only where the robots know their position."""
+    assert blind_names(make_config("search_far_v1_test")) == (*BLIND, "lawnmower", "billiard")
+    assert blind_names(make_config("search_far_v0_test")) == BLIND
+    assert "search_far_v1" not in SUITE and set(SUITE_V1) == {t for t in TASKS if t.endswith("_v1")}
+    assert all(TASKS[t].suite == "v0" for t in BenchmarkConfig().tasks)  # the v1 tasks run by name
+    blind = blind_names(make_config("search_far_v1_test"))
+    raw = {name: _trials([0] * 10) for name in (*blind, *ODOUR)}
+    raw |= {masked(name): trials for name, trials in raw.items()}
+    calibration = dict(raw) | {"billiard": _trials([1] * 3 + [0] * 7)}
+    out = judge(raw, calibration, BenchmarkConfig(), blind)
+    assert out["blind_ceiling"]["policy"] == "billiard" and out["blind"] == list(blind)
+    assert set(out["policies"]) == {*blind, *ODOUR}
+    with pytest.raises(KeyError):  # a v0 unit has no billiard row to judge
+        judge({k: v for k, v in raw.items() if "billiard" not in k}, calibration, BenchmarkConfig(), blind)
 
 
 @pytest.mark.slow

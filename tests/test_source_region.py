@@ -14,12 +14,14 @@ from odor_marl import SearchCore, make_config
 from odor_marl.plume import compiled
 from odor_marl.world.belief import Belief
 from odor_marl.world.core import FOUND
+from odor_marl.world.sources import source_offsets
 
 REGION = (5.0, 12.0, -4.0, 4.0)  # x_lo, x_hi, y_lo, y_hi (m) in the paper's 40 m x 20 m area, source at (5, 0)
 
 
 def test_without_a_region_nothing_changes():
     config = make_config("paper")
+    np.testing.assert_array_equal(source_offsets(config, [0, 5]), np.zeros((2, 2)))
     assert config.source_region is None and config.plume_domain is config.plume
     assert "source_region" not in config.to_dict()  # a v0 config's stored form and digests stay as they were
     assert config.source_boxes == ((5.0, 5.0, 0.0, 0.0),)
@@ -69,6 +71,7 @@ def test_drawn_sources_are_uniform_in_the_region_one_per_world_and_repeatable():
     np.testing.assert_allclose(s.std(0), [7 / 12**0.5, 8 / 12**0.5], rtol=0.05)
     assert np.corrcoef(s.T)[0, 1] == pytest.approx(0.0, abs=0.06)
     np.testing.assert_array_equal(core.offset, s - [5.0, 0.0])
+    np.testing.assert_array_equal(source_offsets(config, 7 + np.arange(4000)), core.offset)  # without a core
     first = s.copy()
     core.reset(seed=[7 + 3], worlds=[3])  # world 3 of a batch seeded 7 has seed 10
     np.testing.assert_array_equal(core.source_pos[:, 0], first)  # a world restarted alone draws its own again

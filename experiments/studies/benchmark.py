@@ -9,8 +9,9 @@ Per task (a *unit*, cached in ``out/tasks/NAME``), all on the task's test preset
    ``experiments.tuning.SURGE_AXES``; and infotaxis's detection threshold (plain and space-aware) among the
    thresholds of the task's stored detection map. Each family keeps its best candidate. Then every policy
    below and its masked twin on the same calibration trials: the **blind ceiling** is the blind policy
-   (Straight, Upwind, the three constants, every masked twin) best there, the **best odour-using baseline**
-   the odour-using one best there (first of ties in report order).
+   (Straight, Upwind, the three constants, every masked twin, and on the v1 tasks, whose robots know their
+   position, the best lawnmower sweep and wall-reflecting walk of ``experiments.judging.positioned_grids``)
+   best there, the **best odour-using baseline** the odour-using one best there (first of ties in report order).
 2. **Test** (trials 0, ..., test_trials - 1): Straight, Upwind, the three constants, the Fuzzy Levy Taxis
    teacher, surge-and-cast (the fixed default and the tuned one), infotaxis and space-aware infotaxis,
    cooperative (one shared belief) on the multi-robot tasks; each policy again with its odour readings
@@ -43,10 +44,13 @@ from experiments.cache import cached_unit
 from experiments.executor import BACKENDS, run_units
 from experiments.judging import (
     BLIND,
+    POSITIONED,
     BlindGrids,
     blind_policies,
     masked,
+    positioned_policies,
     search_blind,
+    search_positioned,
     with_masked_twins,
 )
 from experiments.studies.benchmark_report import task_picture, write_report
@@ -63,9 +67,21 @@ from odor_marl.world.tasks import TASKS, Task, task
 
 #: The baselines that read odour.
 ODOUR = ("teacher", "surge_cast", "surge_cast (tuned)", "infotaxis", "space-aware infotaxis")
+
+
+def blind_names(config: SearchConfig) -> tuple[str, ...]:
+    """The blind policies of a task: Straight, Upwind, the three constants, and where its robots observe their
+    position (the v1 tasks) the position-aware lawnmower and billiard (``experiments.judging.POSITIONED``)."""
+    return (*BLIND, *POSITIONED) if "position" in config.observations else BLIND
+
+
+#: Every policy of a v0 task's report, in report order (a v1 task's adds the position-aware ones after ``BLIND``).
 POLICIES = (*BLIND, *ODOUR)
-#: The blind ceiling's candidates: the blind policies and every odour-using baseline's masked twin.
-CEILING_CANDIDATES = (*BLIND, *(masked(m) for m in ODOUR))
+
+
+def ceiling_candidates(blind: tuple[str, ...] = BLIND) -> tuple[str, ...]:
+    """The blind ceiling's candidates: the ``blind`` policies and every odour-using baseline's masked twin."""
+    return (*blind, *(masked(m) for m in ODOUR))
 #: ``--quick``: every task at toy sizes (a few minutes; the rules are not meant to hold at these sizes).
 QUICK = {"calibration_trials": 30, "test_trials": 40, "levy_steps": 3, "direct_turns": 5, "direct_steps": 3,
          "surge": "quick"}  # fmt: skip
@@ -76,9 +92,9 @@ SURGE = {"full": tuning.SURGE_AXES, "quick": ((0.1, 0.5), (1, 3), (3,), (0, 1), 
 class BenchmarkConfig:
     """The tasks, the trials of each stage, the blind grids' sizes (``levy_steps`` per Levy axis, ``direct_turns``
     x ``direct_steps`` for the direct and the wind model), surge-and-cast's grid ("full" or "quick"), the rules'
-    bounds."""
+    bounds. The tasks default to the v0 suite with the paper's reference task; the v1 tasks run by name."""
 
-    tasks: tuple[str, ...] = tuple(TASKS)
+    tasks: tuple[str, ...] = tuple(name for name, t in TASKS.items() if t.suite == "v0")
     calibration_trials: int = 200
     test_trials: int = 500
     levy_steps: int = BlindGrids.levy_steps
@@ -116,6 +132,8 @@ def calibrate(config: SearchConfig, cfg: BenchmarkConfig, detection: DetectionMa
     n = cfg.calibration_trials
     plumes = list(record_batches(config, n, BENCHMARK_FIRST))
     out = search_blind(config, n, BlindGrids(cfg.levy_steps, cfg.direct_turns, cfg.direct_steps), plumes)
+    if "position" in config.observations:
+        out |= search_positioned(config, n, plumes)
     grid = tuning.surge_grid(SURGE[cfg.surge])
     params, rate = tuning.best(grid, tuning.score_grid(tuning.surge_cast, grid, config, n, BENCHMARK_FIRST, plumes))
     out["surge_cast (tuned)"] = {"params": params.tolist(), "calibration_success": rate, "candidates": len(grid)}
@@ -134,21 +152,23 @@ def calibrate(config: SearchConfig, cfg: BenchmarkConfig, detection: DetectionMa
 
 def policies_from(config: SearchConfig, tuned: dict, detection: DetectionMap) -> dict[str, Controller]:
     """Every policy of the test, from the calibration's choices."""
-    return {**blind_policies(tuned), "teacher": FuzzyLevyTaxis(), "surge_cast": SurgeCast(),
+    positioned = positioned_policies(config, tuned) if "position" in config.observations else {}
+    return {**blind_policies(tuned), **positioned, "teacher": FuzzyLevyTaxis(), "surge_cast": SurgeCast(),
             "surge_cast (tuned)": tuning.surge_cast(np.array(tuned["surge_cast (tuned)"]["params"])),
             "infotaxis": infotaxis_for(config, detection, tuned["infotaxis"]["params"][0], False),
             "space-aware infotaxis": infotaxis_for(config, detection, tuned["space-aware infotaxis"]["params"][0],
                                                    True)}  # fmt: skip
 
 
-def judge(raw: dict[str, Trials], calibration: dict[str, Trials], cfg: BenchmarkConfig) -> dict:
+def judge(raw: dict[str, Trials], calibration: dict[str, Trials], cfg: BenchmarkConfig,
+          blind: tuple[str, ...] = BLIND) -> dict:  # fmt: skip
     """Per policy: success (every source) and any-source success with Wilson intervals, steps, overhead, the
     odour share against its masked twin and its calibration success; the blind ceiling and the best odour-using
     baseline chosen on the calibration trials (``calibration``: every policy and twin there), the highest of
     each kind on the test trials, and the rules."""
     rows = {}
-    for name in POLICIES:
-        t, blind = raw[name], raw[masked(name)]
+    for name in (*blind, *ODOUR):
+        t, twin = raw[name], raw[masked(name)]
         n, k, k_any = len(t.success), int(t.success.sum()), int(t.any_success.sum())
         steps = t.finish_steps[t.success]
         rows[name] = {
@@ -156,7 +176,7 @@ def judge(raw: dict[str, Trials], calibration: dict[str, Trials], cfg: Benchmark
             "any_source_ci": wilson_interval(k_any, n),
             "steps_median": float(np.median(steps)) if steps.size else None,
             "overhead_median": float(np.median(t.overhead[t.success])) if steps.size else None,
-            **odour_share(t.success, blind.success), "outcomes": t.success.astype(int).tolist(),
+            **odour_share(t.success, twin.success), "outcomes": t.success.astype(int).tolist(),
             "calibration_success": float(calibration[name].success.mean()),
             "masked_calibration_success": float(calibration[masked(name)].success.mean()),
         }  # fmt: skip
@@ -165,9 +185,11 @@ def judge(raw: dict[str, Trials], calibration: dict[str, Trials], cfg: Benchmark
         return {"policy": best, "success": float(raw[best].success.mean()),
                 "calibration_success": float(calibration[best].success.mean())}  # fmt: skip
 
-    ceiling, best = pick(CEILING_CANDIDATES, calibration), pick(ODOUR, calibration)
+    candidates = ceiling_candidates(blind)
+    ceiling, best = pick(candidates, calibration), pick(ODOUR, calibration)
     rules = {"ceiling": ceiling["success"] <= cfg.ceiling_max, "odour": best["success"] >= cfg.odour_min}
-    return {"policies": rows, "blind_ceiling": ceiling, "highest_blind_on_test": pick(CEILING_CANDIDATES, raw),
+    return {"policies": rows, "blind": list(blind), "blind_ceiling": ceiling,
+            "highest_blind_on_test": pick(candidates, raw),
             "best_odour": best, "highest_odour_on_test": pick(ODOUR, raw), "rules": rules}  # fmt: skip
 
 
@@ -182,7 +204,7 @@ def evaluate_task(spec: Task, config: SearchConfig, cfg: BenchmarkConfig, detect
     _, calibration = evaluate(everything, config, cfg.calibration_trials, BENCHMARK_FIRST, progress=False)
     _, raw = evaluate(everything, config, cfg.test_trials, 0, progress=False)
     unit = {"task": spec.name, "why": spec.why, "reference": spec.reference, "n_robots": config.n_robots,
-            "n_sources": config.plume.n_sources, "tuned": tuned, **judge(raw, calibration, cfg),
+            "n_sources": config.plume.n_sources, "tuned": tuned, **judge(raw, calibration, cfg, blind_names(config)),
             "seconds": time.perf_counter() - began}  # fmt: skip
     if picture is not None:
         best = unit["best_odour"]["policy"]
@@ -210,9 +232,10 @@ def valid_unit(unit: dict, name: str, trials: int) -> bool:
     another task's copied over it) is computed again."""
     if unit["task"] != name or unit["best_odour"]["policy"] not in ODOUR:
         return False
-    if unit["blind_ceiling"]["policy"] not in CEILING_CANDIDATES:
+    blind = blind_names(make_config(task(name).test))
+    if unit["blind_ceiling"]["policy"] not in ceiling_candidates(blind):
         return False
-    for policy in POLICIES:
+    for policy in (*blind, *ODOUR):
         row = unit["policies"][policy]
         wins = np.asarray(row["outcomes"], dtype=float)
         if wins.shape != (trials,) or not np.isin(wins, (0.0, 1.0)).all() or float(row["success"]) != wins.mean():

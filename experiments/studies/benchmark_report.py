@@ -10,7 +10,7 @@ import numpy as np
 from matplotlib.patches import Rectangle
 
 from experiments.figures import _trial_frame
-from experiments.judging import BLIND
+from experiments.judging import BLIND, POSITIONED, describe_positioned
 from odor_marl.evaluation.controller import Controller
 from odor_marl.evaluation.monte_carlo import Trials, median_success_trial, record_plume, run_trials
 from odor_marl.io import atomic_path
@@ -51,6 +51,11 @@ def summary_table(result: dict) -> str:
     return "\n".join(lines)
 
 
+def _blind(unit: dict) -> list[str]:
+    """A unit's blind policies (units written before the v1 tasks name none: theirs are ``BLIND``)."""
+    return unit.get("blind", list(BLIND))
+
+
 def task_table(unit: dict) -> str:
     """Every policy of one task: success (Wilson 95 % CI), any-source success for several sources, median steps
     and overhead of the successes, the odour share (masked success, difference, McNemar p)."""
@@ -59,8 +64,9 @@ def task_table(unit: dict) -> str:
     head += (" median steps | median overhead | masked success | odour share (points, 95 % CI) | McNemar p |"
              " uses odour |")
     lines = [head, "|" + "---|" * (head.count("|") - 1)]
+    blind = _blind(unit)
     for name, r in unit["policies"].items():  # in the benchmark's order: the blind policies, then the odour ones
-        cells = [f"{name}{' (blind)' if name in BLIND else ''}", _pct(r["calibration_success"]),
+        cells = [f"{name}{' (blind)' if name in blind else ''}", _pct(r["calibration_success"]),
                  f"{_pct(r['success'])} ({_ci(r['success_ci'])})"]
         if several:
             cells.append(f"{_pct(r['any_source'])} ({_ci(r['any_source_ci'])})")
@@ -92,7 +98,9 @@ def tuned_line(unit: dict) -> str:
             f"({_pct(t['surge_cast (tuned)']['calibration_success'])}, {t['surge_cast (tuned)']['candidates']} "
             f"candidates); infotaxis threshold {t['infotaxis']['params'][0]:g} "
             f"({_pct(t['infotaxis']['calibration_success'])}), space-aware {t['space-aware infotaxis']['params'][0]:g} "
-            f"({_pct(t['space-aware infotaxis']['calibration_success'])}).")  # fmt: skip
+            f"({_pct(t['space-aware infotaxis']['calibration_success'])})"
+            + "".join(f"; {p} {describe_positioned(p, t[p]['params'])} ({_pct(t[p]['calibration_success'])}, "
+                      f"{t[p]['candidates']} candidates)" for p in POSITIONED if p in t) + ".")  # fmt: skip
 
 
 def markdown(result: dict) -> str:
@@ -103,7 +111,8 @@ def markdown(result: dict) -> str:
         f"{cfg['test_trials']} test trials per task (trials 0-{cfg['test_trials'] - 1} of each task's test preset; "
         "common random numbers); the blind policies and the tuned baselines chosen on "
         f"{cfg['calibration_trials']} calibration trials that no test uses. Blind ceiling: the odour-blind policy "
-        f"best on those calibration trials, among {', '.join(BLIND)} and every odour-using baseline with its "
+        f"best on those calibration trials, among {', '.join(BLIND)} (on the v1 tasks, whose robots know their "
+        "position, also the best lawnmower sweep and wall-reflecting walk) and every odour-using baseline with its "
         "readings masked (a masked policy with memory, e.g. a zigzag, is odour-blind too), and its success on the "
         "test trials; the best odour-using baseline is chosen the same way; the highest of each kind on the test "
         "trials is given beside them, a maximum over test trials, biased upwards. Odour share: success "
@@ -121,14 +130,17 @@ def markdown(result: dict) -> str:
 def plot_success(result: dict, path: str | Path) -> Path:
     """Success per task (groups) and policy (bars), blind policies hatched, the ceiling rule dashed."""
     tasks = list(result["tasks"])
-    policies = list(result["tasks"][tasks[0]]["policies"])
+    policies = list(dict.fromkeys(p for t in tasks for p in result["tasks"][t]["policies"]))  # every task's, in order
+    blind = {p for t in tasks for p in _blind(result["tasks"][t])}
     fig, ax = new_figure(figsize=(max(8, 1.9 * len(tasks)), 4.2), dpi=110)
     width = 0.8 / len(policies)
     for j, name in enumerate(policies):
-        rates = np.array([result["tasks"][t]["policies"][name]["success"] for t in tasks])
-        ci = np.array([result["tasks"][t]["policies"][name]["success_ci"] for t in tasks])
+        rows = [result["tasks"][t]["policies"].get(name, {"success": np.nan, "success_ci": (np.nan, np.nan)})
+                for t in tasks]  # a position-aware policy has no bar on a v0 task  # fmt: skip
+        rates = np.array([r["success"] for r in rows])
+        ci = np.array([r["success_ci"] for r in rows])
         x = np.arange(len(tasks)) - 0.4 + (j + 0.5) * width
-        ax.bar(x, 100 * rates, width, label=name, hatch="//" if name in BLIND else None,
+        ax.bar(x, 100 * rates, width, label=name, hatch="//" if name in blind else None,
                color=f"C{j}", alpha=0.85, edgecolor="white")  # fmt: skip
         ax.errorbar(x, 100 * rates, yerr=100 * np.abs(ci.T - rates), fmt="none", ecolor="black", elinewidth=0.6)
     ax.axhline(100 * result["config"]["ceiling_max"], color="grey", linestyle="--", linewidth=0.8)
@@ -143,7 +155,7 @@ def plot_success(result: dict, path: str | Path) -> Path:
 def task_picture(policy: Controller, trials: Trials, config: SearchConfig, spec: Task, path: str | Path,
                  title: str) -> Path:  # fmt: skip
     """The task's plume at the last step of ``policy``'s median successful test trial, its start box(es), the
-    sources with their success discs, and the robots' paths in that trial."""
+    sources with their success discs (and the region a v1 task draws them in), and the robots' paths there."""
     trial = median_success_trial(trials)
     alone = run_trials(policy, config, 1, int(trials.seeds[trial]), record=True)
     plume = record_plume(config, 1, int(trials.seeds[trial]))
@@ -154,6 +166,10 @@ def task_picture(policy: Controller, trials: Trials, config: SearchConfig, spec:
     for lo, hi in boxes:
         ax.add_patch(Rectangle((x0, lo), x1 - x0, hi - lo, fill=False, edgecolor="black", linestyle="--",
                                linewidth=1.0, zorder=3))  # fmt: skip
+    if config.source_region is not None:  # where the v1 tasks draw their source, dotted
+        sx0, sx1, sy0, sy1 = config.source_region
+        ax.add_patch(Rectangle((sx0, sy0), sx1 - sx0, sy1 - sy0, fill=False, edgecolor="goldenrod", linestyle=":",
+                               linewidth=1.2, zorder=3))  # fmt: skip
     return save_figure(fig, path)
 
 

@@ -45,6 +45,7 @@ from mcofis.model import MCOTSK
 from mcofis.supervised import train_supervised
 from mcofis.trainer import Trainer
 from odor_marl import numerics
+from odor_marl.benchmark import SUITE
 from odor_marl.checks import check_choice, check_int, check_names, check_text, coerce_numbers
 from odor_marl.evaluation.datasets import collect_pairs
 from odor_marl.evaluation.monte_carlo import evaluate, record_batches
@@ -62,7 +63,6 @@ MEMORY_OBSERVATIONS = ("concentration", "since_detection", "travel", "trace", "u
 TEACHER_AXES = ((0.0, 1.0, 2.0, 4.0, 8.0), (1.0, 2.0, 4.0, 8.0, 12.0), (0.0, 0.1, 0.25, 0.5, 1.0))
 CAST_ANGLES = (60.0, 75.0, 90.0)
 THRESHOLDS = (0.03, 0.1)
-SUITE = tuple(name for name, t in TASKS.items() if not t.reference)
 #: The CEM's start spread (standard deviation) of every actor parameter, in the actor's own units.
 CEM_SPREAD = 0.3
 

@@ -43,6 +43,7 @@ from odor_marl.world.observations import (
     memory_update,
     observe,
 )
+from odor_marl.world.sources import draw_offsets
 
 _START, _LEVY, _SENSOR = range(3)  # robot random streams (global stream numbers 3-5)
 #: The arrays the numpy step binds anew after the plume step (the compiled one copies them, then writes in place).
@@ -167,10 +168,8 @@ class SearchCore:
             flip = uniform(self._keys[rows, _START, None], 3 * n + np.arange(n, dtype=np.uint64)) < 0.5
             pos[..., 1] = np.where(flip, -pos[..., 1], pos[..., 1])
         heading = 2 * np.pi * u[..., 2] - np.pi if cfg.start_heading is None else float(cfg.start_heading)
-        if self.region is not None:  # two more numbers per world after the mirror's, so the starts are unchanged
-            v = uniform(self._keys[rows, _START, None], 4 * n + np.arange(2, dtype=np.uint64))
-            lo, hi = self.region[[0, 2]], self.region[[1, 3]]
-            self.offset[rows] = lo + v * (hi - lo) - self.sources[0]
+        if self.region is not None:
+            self.offset[rows] = draw_offsets(cfg, self._keys[rows, _START])
             self.source_pos[rows] = self.sources[None] + self.offset[rows, None]
         self.pos[rows], self.heading[rows], self.path[rows], self.steps[rows] = pos, heading, 0.0, 0
         self.status[rows], self.found_source[rows] = RUNNING, -1

@@ -32,6 +32,9 @@ from odor_marl.plume.rng import normal, stream_keys
 from odor_marl.seeds import MODEL_OFFSET
 from odor_marl.world.config import SearchConfig
 
+#: The detection thresholds (reading units) of the stored maps, among which the benchmark's infotaxis chooses on
+#: calibration trials (``scripts/detection_maps.py``).
+THRESHOLDS = (0.03, 0.1, 0.3, 1.0)
 #: Where the package's detection maps live.
 DATA = Path(__file__).resolve().parents[1] / "data" / "detection"
 #: Bins are clipped to [EPS, 1 - EPS] so that no hit or miss makes a cell impossible.

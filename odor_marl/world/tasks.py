@@ -15,9 +15,16 @@ whenever a task's definition does, so published numbers keep their meaning. ``wh
 odour indispensable there. Each task's detection likelihood for infotaxis ships with the package
 (``odor_marl.world.detection.stored_detection_map``, from ``python scripts/detection_maps.py``).
 
-The robots observe no absolute position (the tasks' observations are the readings, the wind in the
+The v0 robots observe no absolute position (the tasks' observations are the readings, the wind in the
 robot frame and the heading, plus neighbours for several robots); infotaxis keeps its own position
 estimate, as a real robot's odometry would.
+
+The v1 tasks (``suite == "v1"``, beside v0, whose definitions and tables stay) are where knowing one's position is
+fair: the source is drawn per episode in a 25 x 20 m region of the large arena (``source_region``), so a position
+tells nothing about it, and the robots observe their position in the arena besides the v0 features. Their blind
+ceiling includes the position-aware blind policies (a lawnmower sweep and a wall-reflecting walk,
+``baselines.sweep``), with the same rules; a 1 m success radius keeps a blind sweep's lanes 2 m apart (with 2 m,
+a sweep covered too much of the region: ``python scripts/choose_v1.py``).
 """
 
 from __future__ import annotations
@@ -45,6 +52,11 @@ class Task:
     reference: bool = False
 
     @property
+    def suite(self) -> str:
+        """The task's version, "v0" or "v1" (the reference task counts as v0)."""
+        return "v1" if self.name.endswith("_v1") else "v0"
+
+    @property
     def test(self) -> str:
         """The name of the task's test preset."""
         return f"{self.name}_test"
@@ -63,6 +75,16 @@ def _multi(n_robots: int, **fields: Any) -> dict[str, Any]:
 #: The large arena: 60 x 30 m (the source 5 m from the upwind edge), its wind grid at the paper's 2 m spacing.
 _LARGE = {"x_max": 60.0, "y_min": -15.0, "y_max": 15.0, "wind_grid": (31, 16), "max_puffs": 2500}
 _SIDE = "4-9 m to one side of the plume's axis, either side,"
+
+
+def _placed(**fields: Any) -> dict[str, Any]:
+    """A v1 world: the large arena, the source drawn per episode in x in [5, 30], y in [-10, 10], robots starting
+    in x in [40, 55], y in [-13, 13] facing anywhere and observing their position, a 1 m success radius."""
+    plume = {**_LARGE, **fields.pop("plume", {})}
+    return _single(**{"observations": (*_SINGLE, "position"), "source_region": (5.0, 30.0, -10.0, 10.0),
+                      "start_x": (40.0, 55.0), "start_y": (-13.0, 13.0), "start_mirror": False, "success_radius": 1.0,
+                      "plume": plume, **fields})  # fmt: skip
+
 
 TASKS: dict[str, Task] = {
     task.name: task
@@ -91,6 +113,15 @@ TASKS: dict[str, Task] = {
              "upwind of the starts' centre.",
              _multi(3, start_x=(30.0, 50.0), start_y=(-12.0, 12.0), start_mirror=False, max_steps=150,
                     plume={**_LARGE, "sources": ((5.0, -8.0), (5.0, 8.0)), "max_puffs": 3000})),  # fmt: skip
+        Task("search_far_v1", "The source anywhere in a 25 x 20 m region of the large arena, drawn per episode, the "
+             "robot 10-50 m downwind of it knowing its position, 100 steps to come within 1 m: a blind sweep covers "
+             "a quarter of the region, the plume leads to the source.", _placed(max_steps=100)),
+        Task("search_meander_v1", "search_far_v1 in the paper's meander (noise gain 5): the plume's axis wanders, "
+             "so the source lies where the odour came from, not where the wind points now.",
+             _placed(max_steps=100, plume={"noise_gain": 5.0})),  # fmt: skip
+        Task("search_team_v1", "Two robots in search_far_v1's world, each observing the other and its own "
+             "position, 50 steps: together they sweep blind twice the area, so the time is shorter.",
+             _placed(max_steps=50, n_robots=2, n_neighbours=1, observations=(*_MULTI, "position"))),  # fmt: skip
     )
 }
 
