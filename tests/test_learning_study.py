@@ -209,3 +209,36 @@ def test_the_study_report_says_when_the_ceiling_went_unchecked():
                         LearningConfig(seeds=4))  # fmt: skip
         assert "dagger + ppo: target **met**" in text
         assert ("the ceiling unchecked" in text) == unchecked
+
+
+def test_a_v1_task_is_fuzzy_infotaxis_the_teacher_space_aware_infotaxis_the_actor_on_the_belief(tmp_path):
+    """On a v1 task the study's teacher is space-aware infotaxis at the detection threshold best on the calibration
+    trials (cached), and the actor reads the belief at that same threshold with the direct action model; a run of
+    the teacher leaves the env's belief and the teacher's equal (one belief, two readers)."""
+    import numpy as np
+
+    from experiments.studies.learning import BELIEF_ACTOR, world
+    from odor_marl.evaluation.controller import Sensed
+    from odor_marl.world.belief import BELIEF_FEATURES
+    from odor_marl.world.core import SearchCore
+    from odor_marl.world.detection import THRESHOLDS
+
+    cfg = LearningConfig(tasks=("search_far_v1",), calibration_trials=4, n_rules=3)
+    w = world(tmp_path, "search_far_v1", cfg)
+    threshold = w.about["params"][0]
+    assert w.about["teacher"] == "space-aware infotaxis" and threshold in THRESHOLDS and w.about["candidates"] == 4
+    assert w.teacher.space_aware and w.teacher.threshold == threshold == w.train.belief_threshold
+    assert w.train.observations == BELIEF_ACTOR and w.train.action_model == w.actor.action_model == "direct"
+    assert w.actor.n_rules == 3 and set(BELIEF_FEATURES) <= set(w.actor.input_names)
+    assert w.train.source_region == w.test.source_region is not None and w.test.seed_offset == 1_000_000
+    saved = (tmp_path / "search_far_v1" / "teacher.json").read_bytes()
+    assert world(tmp_path, "search_far_v1", cfg).about == w.about  # read back, not tuned again
+    assert (tmp_path / "search_far_v1" / "teacher.json").read_bytes() == saved
+    core = SearchCore(w.train, batch_size=3)
+    obs = core.reset(seed=5)
+    w.teacher.reset(3, 1)
+    for _ in range(12):
+        obs, *_ = core.step(w.teacher.act(obs, Sensed.from_core(core)))
+    w.teacher.act(obs, Sensed.from_core(core))  # the teacher takes in the last readings as it acts
+    np.testing.assert_allclose(w.teacher.belief, core.belief.p, rtol=1e-12, atol=1e-300)
+    assert w.grid_actor(0).config == w.actor

@@ -138,16 +138,21 @@ def calibrate(config: SearchConfig, cfg: BenchmarkConfig, detection: DetectionMa
     params, rate = tuning.best(grid, tuning.score_grid(tuning.surge_cast, grid, config, n, BENCHMARK_FIRST, plumes))
     out["surge_cast (tuned)"] = {"params": params.tolist(), "calibration_success": rate, "candidates": len(grid)}
     for name, space_aware in (("infotaxis", False), ("space-aware infotaxis", True)):
-        rates = []
-        for threshold in detection.thresholds:
-            policy = infotaxis_for(config, detection, threshold, space_aware)
-            wins = [evaluate({"p": policy}, config, p.batch_size, s, progress=False, plume=p)[1]["p"].success
-                    for s, p in plumes]  # fmt: skip
-            rates.append(float(np.concatenate(wins).mean()))
-        k = int(np.argmax(rates))
-        out[name] = {"params": [detection.thresholds[k]], "calibration_success": rates[k],
-                     "candidates": len(rates)}  # fmt: skip
+        out[name] = tune_infotaxis(config, detection, space_aware, plumes)
     return out
+
+
+def tune_infotaxis(config: SearchConfig, detection: DetectionMap, space_aware: bool, plumes: list) -> dict:
+    """Infotaxis's detection threshold among the map's, best on the calibration trials whose recorded batches
+    ``plumes`` holds (the first of ties): {"params": [threshold], "calibration_success", "candidates"}."""
+    rates = []
+    for threshold in detection.thresholds:
+        policy = infotaxis_for(config, detection, threshold, space_aware)
+        wins = [evaluate({"p": policy}, config, p.batch_size, s, progress=False, plume=p)[1]["p"].success
+                for s, p in plumes]  # fmt: skip
+        rates.append(float(np.concatenate(wins).mean()))
+    k = int(np.argmax(rates))
+    return {"params": [detection.thresholds[k]], "calibration_success": rates[k], "candidates": len(rates)}
 
 
 def policies_from(config: SearchConfig, tuned: dict, detection: DetectionMap) -> dict[str, Controller]:

@@ -44,9 +44,10 @@ import torch
 from tqdm.auto import tqdm
 
 from baselines.fuzzy_levy_taxis import FuzzyLevyTaxis
-from experiments.cache import Stage, cached_unit
+from experiments.cache import Stage, cached_json, cached_unit
 from experiments.executor import BACKENDS, run_units
 from experiments.judging import with_masked_twins
+from experiments.studies.benchmark import infotaxis_for, tune_infotaxis
 from experiments.studies.cem import Scorer
 from experiments.studies.learning_report import summarise_learning, write_learning_report
 from experiments.studies.memory import (
@@ -68,14 +69,19 @@ from mcofis.model import MCOTSK
 from mcofis.supervised import train_supervised
 from mcofis.trainer import Trainer
 from odor_marl import numerics
+from odor_marl.benchmark import SUITE_V1
 from odor_marl.checks import check_choice, check_int, check_names, check_text, coerce_numbers
 from odor_marl.evaluation.controller import Controller
 from odor_marl.evaluation.datasets import collect_pairs
-from odor_marl.evaluation.monte_carlo import evaluate
+from odor_marl.evaluation.monte_carlo import evaluate, record_batches
 from odor_marl.io import write_json
 from odor_marl.plume import write_bank
 from odor_marl.seeds import BENCHMARK_FIRST, TRAINING_OFFSET
+from odor_marl.world.actions import ACTION_MODELS
 from odor_marl.world.config import SearchConfig, make_config
+from odor_marl.world.detection import stored_detection_map
+from odor_marl.world.observations import feature_bounds, feature_names
+from odor_marl.world.tasks import task
 
 ARMS = ("bc", "dagger", "dagger + ddpg (paper)", "dagger + ddpg (horizon)", "dagger + ppo",
         "dagger + ppo (central value)", "dagger + es", "ppo only", "cem")  # fmt: skip
@@ -87,6 +93,10 @@ PAPER_WORLD = "paper_calibrated"
 #: "no early exit, no shaping" (ours) also drops Eq. 14's shaping term (``SearchConfig.reward = "no shaping"``): -1 a
 #: step until the source (+20) or the step limit, so the return counts only how soon a source is found.
 REWARDS = ("paper", "no early exit", "no early exit, no shaping")
+#: What the fuzzy-infotaxis actor of a v1 task observes: its reading, the belief's nine numbers in its own frame
+#: (``odor_marl.world.belief``: entropy, the mean's offset along and left, the spread, the mass ahead / left / behind
+#: / right, the hit chance here) and its time since the last detection.
+BELIEF_ACTOR = ("concentration", "belief", "since_detection")
 #: DDPG with a horizon that fits a task of 80-150 steps (the ``ddpg.*`` section's defaults in this study).
 HORIZON_DDPG = DDPGConfig(gamma=0.99, buffer_size=200_000, batch_size=128)
 
@@ -125,7 +135,7 @@ class LearningConfig:
 
     def __post_init__(self) -> None:
         coerce_numbers(self)
-        object.__setattr__(self, "tasks", check_names("tasks", self.tasks, SUITE + (PAPER_WORLD,)))
+        object.__setattr__(self, "tasks", check_names("tasks", self.tasks, SUITE + (PAPER_WORLD,) + SUITE_V1))
         object.__setattr__(self, "arms", check_names("arms", self.arms, ARMS))
         check_text("benchmark", self.benchmark)
         self.memory()  # the shared settings (seeds, teacher data, rules, calibration, CEM, test trials), checked there
@@ -169,10 +179,42 @@ def world(out: Path, name: str, cfg: LearningConfig) -> World:
     if name == PAPER_WORLD:
         return World(make_config(name), make_config(f"{name}_test"), FuzzyLevyTaxis(), FuzzyLevyTaxis(),
                      MCOTSKConfig(), 50, {"teacher": "Fuzzy Levy Taxis"}, _paper_grid_actor)  # fmt: skip
+    if task(name).suite == "v1":
+        return infotaxis_world(out, name, cfg)
     tuned = tune_teacher(out, name, cfg.memory())
     train, test = memory_envs(name, tuned["threshold"], tuned["cast_angle"])
     return World(train, test, teacher_of(train, tuned), teacher_of(test, tuned), actor_config(train, cfg.n_rules),
                  cfg.teacher_trials, tuned, lambda seed: grid_actor(train, cfg.n_rules, seed))  # fmt: skip
+
+
+def infotaxis_world(out: Path, name: str, cfg: LearningConfig) -> World:
+    """v1 task ``name`` (its robots know their position, its source is drawn per episode) for fuzzy infotaxis: the
+    teacher is space-aware infotaxis, its detection threshold chosen on the calibration trials (cached in
+    ``out/NAME/teacher.json``); the actor an MCOTSK (Eqs. 1-5, no LayerNorm or ReLU) with the direct action model
+    on ``BELIEF_ACTOR``, its belief kept at the teacher's threshold, so that the two read the same belief."""
+    plain = make_config(task(name).test)
+    detection = stored_detection_map(plain)
+    key = {"task": plain.to_dict(), "trials": cfg.calibration_trials, "detection": detection.world,
+           "numerics": numerics.record()}  # fmt: skip
+    tuned = cached_json(out / name / "teacher.json", key, "teacher", lambda: {
+        "teacher": "space-aware infotaxis", **tune_infotaxis(plain, detection, True, list(record_batches(
+            plain, cfg.calibration_trials, BENCHMARK_FIRST)))})  # fmt: skip
+    threshold = tuned["params"][0]
+    fields = {"observations": BELIEF_ACTOR, "n_neighbours": 0, "action_model": "direct", "belief_threshold": threshold}
+    train, test = make_config(name, **fields), make_config(task(name).test, **fields)
+    names, model = feature_names(train), ACTION_MODELS["direct"]
+    actor = MCOTSKConfig(n_inputs=len(names), n_rules=cfg.n_rules, n_outputs=2, layer_norm=False, relu=False,
+                         output_bounds=model.bounds(train), output_names=model.names, input_names=names,
+                         action_model="direct")  # fmt: skip
+
+    def grid(seed: int) -> MCOTSK:  # the RL-only start: the authors' grid over the inputs' bounds
+        torch.manual_seed(seed)
+        start = MCOTSK(actor)
+        start.init_grid(tuple(zip(*(b.tolist() for b in feature_bounds(train)), strict=True)))
+        return start
+
+    return World(train, test, infotaxis_for(train, detection, threshold, True),
+                 infotaxis_for(test, detection, threshold, True), actor, cfg.teacher_trials, tuned, grid)  # fmt: skip
 
 
 def training_env(out: Path, name: str, env: SearchConfig, cfg: LearningConfig) -> SearchConfig:

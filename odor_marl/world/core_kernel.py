@@ -110,8 +110,9 @@ def settle(active, new_reading, new_wind, upwind, moved, length, pos, heading, r
            truncated) -> int:  # fmt: skip
     """The second half of a step, in place; returns -1, or the first non-finite robot's flat index b * N + n.
 
-    ``sources`` (B, K, 2): each world's source positions (m). ``scalars``: memory_threshold, step_duration, memory_horizon, trace decay exp(-dt / tau), success_radius,
-    x_min, x_max, y_min, y_max, reward_c0, success_reward, boundary_penalty, step_penalty; ``flags``: the
+    ``sources`` (B, K, 2): each world's source positions (m). ``scalars``: memory_threshold, step_duration,
+    memory_horizon, trace decay exp(-dt / tau), success_radius, x_min, x_max, y_min, y_max, reward_c0,
+    success_reward, boundary_penalty, step_penalty; ``flags``: the
     reward's code (its index in ``odor_marl.world.config.REWARDS``), end_when_all_found, max_steps."""
     n_worlds, n_robots = active.shape
     n_sources = sources.shape[1]

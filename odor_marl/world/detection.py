@@ -175,10 +175,13 @@ def stored_detection_map(config: SearchConfig) -> DetectionMap:
 
 
 def world_key(config: SearchConfig) -> str:
-    """JSON of what a detection map depends on: the plume (its model and every number but the seeds' use)
-    and the robots' sensor and step duration."""
+    """JSON of what a detection map depends on: the plume (its model and every number but the seeds' use; a
+    recorded or banked filament plume is the filament plume) and the robots' sensor and step duration."""
     keys = ("sensor_noise", "detection_threshold", "step_duration")
-    return json.dumps({**config.plume.to_dict(), **{k: getattr(config, k) for k in keys}}, sort_keys=True)
+    plume = config.plume.to_dict()
+    if plume["model"] == "recorded" or plume["model"].startswith("bank:"):  # replays of the filament plume
+        plume["model"] = "filament"
+    return json.dumps({**plume, **{k: getattr(config, k) for k in keys}}, sort_keys=True)
 
 
 def estimate_detection_map(config: SearchConfig, thresholds: tuple[float, ...], realisations: int = 100,
