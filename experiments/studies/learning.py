@@ -2,7 +2,8 @@
 
 Per world (the benchmark's tasks, and the calibrated paper world with the paper's teacher and actor) and seed (a
 *unit*, cached in ``out/NAME/seed_S``); on a task, the memory study's actor and teacher (``experiments.studies.memory``:
-memory features, the ``wind`` action model, a surge-and-cast teacher tuned on the benchmark's calibration trials):
+memory features, the ``wind`` action model, a surge-and-cast teacher tuned on the benchmark's calibration trials),
+on a v1 task fuzzy infotaxis (``infotaxis_world``: space-aware infotaxis teaching an actor that reads the belief):
 
 - teacher data (``teacher_trials`` episodes) -> behaviour cloning (``bc``, the paper's supervised stage) ->
   DAgger from it (``dagger``; ``mcofis.dagger``), stopping within ``dagger.tolerance`` of the teacher on the
