@@ -94,9 +94,7 @@ PAPER_WORLD = "paper_calibrated"
 #: "no early exit, no shaping" (ours) also drops Eq. 14's shaping term (``SearchConfig.reward = "no shaping"``): -1 a
 #: step until the source (+20) or the step limit, so the return counts only how soon a source is found.
 REWARDS = ("paper", "no early exit", "no early exit, no shaping")
-#: What the fuzzy-infotaxis actor of a v1 task observes: its reading, the belief's nine numbers in its own frame
-#: (``odor_marl.world.belief``: entropy, the mean's offset along and left, the spread, the mass ahead / left / behind
-#: / right, the hit chance here) and its time since the last detection.
+#: The fuzzy-infotaxis actor's inputs: its reading, the belief's nine numbers in its frame, its time since a detection.
 BELIEF_ACTOR = ("concentration", "belief", "since_detection")
 #: DDPG with a horizon that fits a task of 80-150 steps (the ``ddpg.*`` section's defaults in this study).
 HORIZON_DDPG = DDPGConfig(gamma=0.99, buffer_size=200_000, batch_size=128)
@@ -189,17 +187,14 @@ def world(out: Path, name: str, cfg: LearningConfig) -> World:
 
 
 def infotaxis_world(out: Path, name: str, cfg: LearningConfig) -> World:
-    """v1 task ``name`` (its robots know their position, its source is drawn per episode) for fuzzy infotaxis: the
-    teacher is space-aware infotaxis, its detection threshold chosen on the calibration trials (cached in
-    ``out/NAME/teacher.json``); the actor an MCOTSK (Eqs. 1-5, no LayerNorm or ReLU) with the direct action model
-    on ``BELIEF_ACTOR``, its belief kept at the teacher's threshold, so that the two read the same belief."""
+    """v1 task ``name`` for fuzzy infotaxis: space-aware infotaxis teaching at its calibration-best threshold (cached
+    in ``out/NAME/teacher.json``) an MCOTSK (Eqs. 1-5) with direct actions on ``BELIEF_ACTOR``, one belief for both."""
     plain = make_config(task(name).test)
-    detection = stored_detection_map(plain)
-    key = {"task": plain.to_dict(), "trials": cfg.calibration_trials, "detection": detection.world,
-           "numerics": numerics.record()}  # fmt: skip
+    detection, n = stored_detection_map(plain), cfg.calibration_trials
+    key = {"task": plain.to_dict(), "trials": n, "detection": detection.world, "numerics": numerics.record()}
+    plumes = lambda: list(record_batches(plain, n, BENCHMARK_FIRST))  # noqa: E731
     tuned = cached_json(out / name / "teacher.json", key, "teacher", lambda: {
-        "teacher": "space-aware infotaxis", **tune_infotaxis(plain, detection, True, list(record_batches(
-            plain, cfg.calibration_trials, BENCHMARK_FIRST)))})  # fmt: skip
+        "teacher": "space-aware infotaxis", **tune_infotaxis(plain, detection, True, plumes())})
     threshold = tuned["params"][0]
     fields = {"observations": BELIEF_ACTOR, "n_neighbours": 0, "action_model": "direct", "belief_threshold": threshold}
     train, test = make_config(name, **fields), make_config(task(name).test, **fields)
@@ -210,8 +205,7 @@ def infotaxis_world(out: Path, name: str, cfg: LearningConfig) -> World:
 
     def grid(seed: int) -> MCOTSK:  # the RL-only start: the authors' grid over the inputs' bounds
         torch.manual_seed(seed)
-        start = MCOTSK(actor)
-        start.init_grid(tuple(zip(*(b.tolist() for b in feature_bounds(train)), strict=True)))
+        (start := MCOTSK(actor)).init_grid(tuple(zip(*(b.tolist() for b in feature_bounds(train)), strict=True)))
         return start
 
     return World(train, test, infotaxis_for(train, detection, threshold, True),
