@@ -28,7 +28,7 @@ from pathlib import Path
 import odor_marl  # noqa: F401  isort: skip  (first: it pins the numeric code paths before numpy loads)
 import numpy as np
 
-from experiments.studies.learning import HORIZON_DDPG, LearningConfig
+from experiments.studies.learning_config import HORIZON_DDPG, LearningConfig
 from experiments.studies.memory import actor_config, memory_envs, teacher_of
 from mcofis.config import ESConfig, PPOConfig, SupervisedConfig, TrainConfig
 from mcofis.controller import ActorController

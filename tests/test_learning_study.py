@@ -7,7 +7,8 @@ import json
 
 import pytest
 
-from experiments.studies.learning import ARMS, LearningConfig, learners_env
+from experiments.studies.learning import learners_env
+from experiments.studies.learning_config import ARMS, LearningConfig
 
 
 @pytest.mark.slow
@@ -217,7 +218,8 @@ def test_a_v1_task_is_fuzzy_infotaxis_the_teacher_space_aware_infotaxis_the_acto
     the teacher leaves the env's belief and the teacher's equal (one belief, two readers)."""
     import numpy as np
 
-    from experiments.studies.learning import BELIEF_ACTOR, world
+    from experiments.studies.fuzzy_infotaxis import BELIEF_ACTOR
+    from experiments.studies.learning import world
     from odor_marl.evaluation.controller import Sensed
     from odor_marl.world.belief import BELIEF_FEATURES
     from odor_marl.world.core import SearchCore

@@ -69,10 +69,15 @@ from odor_marl.world.tasks import TASKS, Task, task
 ODOUR = ("teacher", "surge_cast", "surge_cast (tuned)", "infotaxis", "space-aware infotaxis")
 
 
+def knows_position(config: SearchConfig) -> bool:
+    """Whether a task's robots observe their position (the v1 tasks), which admits position-aware blind policies."""
+    return "position" in config.observations
+
+
 def blind_names(config: SearchConfig) -> tuple[str, ...]:
-    """The blind policies of a task: Straight, Upwind, the three constants, and where its robots observe their
-    position (the v1 tasks) the position-aware lawnmower and billiard (``experiments.judging.POSITIONED``)."""
-    return (*BLIND, *POSITIONED) if "position" in config.observations else BLIND
+    """The blind policies of a task: Straight, Upwind, the three constants, and where its robots know their
+    position the position-aware lawnmower and billiard (``experiments.judging.POSITIONED``)."""
+    return (*BLIND, *POSITIONED) if knows_position(config) else BLIND
 
 
 #: Every policy of a v0 task's report, in report order (a v1 task's adds the position-aware ones after ``BLIND``).
@@ -132,7 +137,7 @@ def calibrate(config: SearchConfig, cfg: BenchmarkConfig, detection: DetectionMa
     n = cfg.calibration_trials
     plumes = list(record_batches(config, n, BENCHMARK_FIRST))
     out = search_blind(config, n, BlindGrids(cfg.levy_steps, cfg.direct_turns, cfg.direct_steps), plumes)
-    if "position" in config.observations:
+    if knows_position(config):
         out |= search_positioned(config, n, plumes)
     grid = tuning.surge_grid(SURGE[cfg.surge])
     params, rate = tuning.best(grid, tuning.score_grid(tuning.surge_cast, grid, config, n, BENCHMARK_FIRST, plumes))
@@ -157,7 +162,7 @@ def tune_infotaxis(config: SearchConfig, detection: DetectionMap, space_aware: b
 
 def policies_from(config: SearchConfig, tuned: dict, detection: DetectionMap) -> dict[str, Controller]:
     """Every policy of the test, from the calibration's choices."""
-    positioned = positioned_policies(config, tuned) if "position" in config.observations else {}
+    positioned = positioned_policies(config, tuned) if knows_position(config) else {}
     return {**blind_policies(tuned), **positioned, "teacher": FuzzyLevyTaxis(), "surge_cast": SurgeCast(),
             "surge_cast (tuned)": tuning.surge_cast(np.array(tuned["surge_cast (tuned)"]["params"])),
             "infotaxis": infotaxis_for(config, detection, tuned["infotaxis"]["params"][0], False),

@@ -37,7 +37,7 @@ import time
 import warnings
 from argparse import Namespace
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, replace
+from dataclasses import asdict, replace
 from pathlib import Path
 
 import numpy as np
@@ -45,22 +45,19 @@ import torch
 from tqdm.auto import tqdm
 
 from baselines.fuzzy_levy_taxis import FuzzyLevyTaxis
-from experiments.cache import Stage, cached_json, cached_unit
-from experiments.executor import BACKENDS, run_units
+from experiments.cache import Stage, cached_unit
+from experiments.executor import run_units
 from experiments.judging import with_masked_twins
-from experiments.studies.benchmark import infotaxis_for, tune_infotaxis
 from experiments.studies.cem import Scorer
-from experiments.studies.learning_report import summarise_learning, write_learning_report
-from experiments.studies.memory import (
-    SUITE,
-    MemoryConfig,
-    actor_config,
-    cem,
-    grid_actor,
-    memory_envs,
-    teacher_of,
-    tune_teacher,
+from experiments.studies.fuzzy_infotaxis import infotaxis_world
+from experiments.studies.learning_config import (
+    HORIZON_DDPG,
+    PAPER_WORLD,
+    LearningConfig,
+    World,
 )
+from experiments.studies.learning_report import summarise_learning, write_learning_report
+from experiments.studies.memory import actor_config, cem, grid_actor, memory_envs, teacher_of, tune_teacher
 from experiments.study import study_tree
 from experiments.training import method_file
 from mcofis.config import DAggerConfig, DDPGConfig, ESConfig, MCOTSKConfig, PPOConfig, SupervisedConfig, TrainConfig
@@ -70,105 +67,13 @@ from mcofis.model import MCOTSK
 from mcofis.supervised import train_supervised
 from mcofis.trainer import Trainer
 from odor_marl import numerics
-from odor_marl.benchmark import SUITE_V1
-from odor_marl.checks import check_choice, check_int, check_names, check_text, coerce_numbers
-from odor_marl.evaluation.controller import Controller
 from odor_marl.evaluation.datasets import collect_pairs
-from odor_marl.evaluation.monte_carlo import evaluate, record_batches
+from odor_marl.evaluation.monte_carlo import evaluate
 from odor_marl.io import write_json
 from odor_marl.plume import write_bank
 from odor_marl.seeds import BENCHMARK_FIRST, TRAINING_OFFSET
-from odor_marl.world.actions import ACTION_MODELS
 from odor_marl.world.config import SearchConfig, make_config
-from odor_marl.world.detection import stored_detection_map
-from odor_marl.world.observations import feature_bounds, feature_names
 from odor_marl.world.tasks import task
-
-ARMS = ("bc", "dagger", "dagger + ddpg (paper)", "dagger + ddpg (horizon)", "dagger + ppo",
-        "dagger + ppo (central value)", "dagger + es", "ppo only", "cem")  # fmt: skip
-#: The paper's world, calibrated (the teacher at the paper's ~85 %), beside the benchmark's tasks.
-PAPER_WORLD = "paper_calibrated"
-#: The learners' reward: "paper" (Eq. 14 as the task sets it: -10 for leaving the area, -1 a step) or "no early
-#: exit" (ours): leaving costs the step penalty of every step, ``boundary_penalty = step_penalty * max_steps``, so
-#: that ending an unsuccessful search by leaving the area is never worth more than searching to the step limit;
-#: "no early exit, no shaping" (ours) also drops Eq. 14's shaping term (``SearchConfig.reward = "no shaping"``): -1 a
-#: step until the source (+20) or the step limit, so the return counts only how soon a source is found.
-REWARDS = ("paper", "no early exit", "no early exit, no shaping")
-#: The fuzzy-infotaxis actor's inputs: its reading, the belief's nine numbers in its frame, its time since a detection.
-BELIEF_ACTOR = ("concentration", "belief", "since_detection")
-#: DDPG with a horizon that fits a task of 80-150 steps (the ``ddpg.*`` section's defaults in this study).
-HORIZON_DDPG = DDPGConfig(gamma=0.99, buffer_size=200_000, batch_size=128)
-
-
-@dataclass(frozen=True)
-class LearningConfig:
-    """The tasks, ``seeds`` and ``arms``; each unit's sizes: teacher data, the actor's rules, every learner's
-    ``budget`` of robot-steps (the paper-settings DDPG arm ``paper_budget``; ``ppo_worlds``, ``es_worlds``,
-    ``ddpg_worlds`` episodes at once) on ``training_plumes`` recorded plume realisations (0: a fresh live plume
-    every episode), the curve's points, the calibration trials (the teacher's tuning,
-    DAgger's stop and the curves), the CEM's (as the memory study's) and the test trials; ``benchmark``: the
-    ``odor-marl benchmark`` folder the report compares with; ``reward``: the learners' (``REWARDS``)."""
-
-    tasks: tuple[str, ...] = SUITE + (PAPER_WORLD,)
-    seeds: int = 5
-    arms: tuple[str, ...] = ARMS
-    teacher_trials: int = 100
-    n_rules: int = 16
-    budget: int = 1_000_000
-    paper_budget: int = 30_000
-    ppo_worlds: int = 64
-    es_worlds: int = 128
-    ddpg_worlds: int = 16
-    training_plumes: int = 1000
-    curve_points: int = 10
-    calibration_trials: int = 200
-    cem_trials: int = 100
-    cem_iterations: int = 8
-    cem_population: int = 24
-    cem_elite: int = 6
-    test_trials: int = 500
-    benchmark: str = "results/benchmark"
-    reward: str = "paper"
-    backend: str = "sequential"
-    address: str | None = None
-
-    def __post_init__(self) -> None:
-        coerce_numbers(self)
-        object.__setattr__(self, "tasks", check_names("tasks", self.tasks, SUITE + (PAPER_WORLD,) + SUITE_V1))
-        object.__setattr__(self, "arms", check_names("arms", self.arms, ARMS))
-        check_text("benchmark", self.benchmark)
-        self.memory()  # the shared settings (seeds, teacher data, rules, calibration, CEM, test trials), checked there
-        for name in ("ppo_worlds", "es_worlds", "ddpg_worlds", "curve_points"):
-            check_int(name, getattr(self, name), 1, 10**6)
-        check_int("training_plumes", self.training_plumes, 0, 10**5)
-        check_int("budget", self.budget, 1, 10**9)
-        check_int("paper_budget", self.paper_budget, 1, 10**9)
-        check_choice("backend", self.backend, BACKENDS)
-        check_choice("reward", self.reward, REWARDS)
-
-    def memory(self) -> MemoryConfig:
-        """The memory study's settings this study shares (teacher tuning, the CEM, the paper-budget DDPG arm)."""
-        return MemoryConfig(tasks=SUITE, seeds=self.seeds, teacher_trials=self.teacher_trials,
-                            n_rules=self.n_rules, calibration_trials=self.calibration_trials,
-                            cem_trials=self.cem_trials, cem_iterations=self.cem_iterations,
-                            cem_population=self.cem_population, cem_elite=self.cem_elite,
-                            test_trials=self.test_trials)  # fmt: skip
-
-
-@dataclass(frozen=True)
-class World:
-    """One world of the study: its training and test envs, its teacher in each, the actor's shape, its teacher
-    data's trials, what describes the teacher, and the from-scratch arm's start (a seed -> the authors' grid
-    initialisation)."""
-
-    train: SearchConfig
-    test: SearchConfig
-    teacher: Controller
-    test_teacher: Controller
-    actor: MCOTSKConfig
-    teacher_trials: int
-    about: dict
-    grid_actor: Callable[[int], MCOTSK]
 
 
 def world(out: Path, name: str, cfg: LearningConfig) -> World:
@@ -184,32 +89,6 @@ def world(out: Path, name: str, cfg: LearningConfig) -> World:
     train, test = memory_envs(name, tuned["threshold"], tuned["cast_angle"])
     return World(train, test, teacher_of(train, tuned), teacher_of(test, tuned), actor_config(train, cfg.n_rules),
                  cfg.teacher_trials, tuned, lambda seed: grid_actor(train, cfg.n_rules, seed))  # fmt: skip
-
-
-def infotaxis_world(out: Path, name: str, cfg: LearningConfig) -> World:
-    """v1 task ``name`` for fuzzy infotaxis: space-aware infotaxis teaching at its calibration-best threshold (cached
-    in ``out/NAME/teacher.json``) an MCOTSK (Eqs. 1-5) with direct actions on ``BELIEF_ACTOR``, one belief for both."""
-    plain = make_config(task(name).test)
-    detection, n = stored_detection_map(plain), cfg.calibration_trials
-    key = {"task": plain.to_dict(), "trials": n, "detection": detection.world, "numerics": numerics.record()}
-    plumes = lambda: list(record_batches(plain, n, BENCHMARK_FIRST))  # noqa: E731
-    tuned = cached_json(out / name / "teacher.json", key, "teacher", lambda: {
-        "teacher": "space-aware infotaxis", **tune_infotaxis(plain, detection, True, plumes())})
-    threshold = tuned["params"][0]
-    fields = {"observations": BELIEF_ACTOR, "n_neighbours": 0, "action_model": "direct", "belief_threshold": threshold}
-    train, test = make_config(name, **fields), make_config(task(name).test, **fields)
-    names, model = feature_names(train), ACTION_MODELS["direct"]
-    actor = MCOTSKConfig(n_inputs=len(names), n_rules=cfg.n_rules, n_outputs=2, layer_norm=False, relu=False,
-                         output_bounds=model.bounds(train), output_names=model.names, input_names=names,
-                         action_model="direct")  # fmt: skip
-
-    def grid(seed: int) -> MCOTSK:  # the RL-only start: the authors' grid over the inputs' bounds
-        torch.manual_seed(seed)
-        (start := MCOTSK(actor)).init_grid(tuple(zip(*(b.tolist() for b in feature_bounds(train)), strict=True)))
-        return start
-
-    return World(train, test, infotaxis_for(train, detection, threshold, True),
-                 infotaxis_for(test, detection, threshold, True), actor, cfg.teacher_trials, tuned, grid)  # fmt: skip
 
 
 def training_env(out: Path, name: str, env: SearchConfig, cfg: LearningConfig) -> SearchConfig:
@@ -397,4 +276,4 @@ def run_study(args: Namespace) -> str:
     return (Path(out) / "report.md").read_text() + f"\ndone in {time.perf_counter() - t0:.0f} s -> {out}/report.md"
 
 
-__all__ = ["ARMS", "REWARDS", "LearningConfig", "learners_env", "learning_study", "run_unit", "train_curve"]
+__all__ = ["learners_env", "learning_study", "run_unit", "train_curve", "world"]
