@@ -124,6 +124,10 @@ def _learning_parsers(sub) -> None:
     r = sub.add_parser("rules", help="print an actor's rule base in physical units and plot its memberships")
     r.add_argument("actor", help="a saved MCOTSK (.pt)")
     r.add_argument("--plot", default=None, help="PNG path for the membership functions")
+    r.add_argument("--task", default=None, help="for an actor that reads the belief: the task whose belief it reads "
+                   "(what it does on hand-made beliefs there)")
+    r.add_argument("--threshold", type=float, default=None, help="with --task: the belief's detection threshold "
+                   "(the actor's teacher's; default the task's belief_threshold)")
     r.set_defaults(func="rules")
 
 

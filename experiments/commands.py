@@ -17,7 +17,7 @@ from experiments.training import run_training, save_supervised_run
 from mcofis.config import learner_section
 from mcofis.controller import ActorController
 from mcofis.model import MCOTSK
-from mcofis.rules import format_rules, loss_response
+from mcofis.rules import belief_response, format_rules, loss_response
 from mcofis.supervised import train_supervised
 from odor_marl import numerics
 from odor_marl.checks import did_you_mean
@@ -214,12 +214,30 @@ def reproduce_command(args: argparse.Namespace) -> int:
 def rules(args: argparse.Namespace) -> int:
     actor = MCOTSK.load(args.actor)
     print(format_rules(actor))
-    response = loss_response(actor)
+    response = loss_response(actor) or _belief_response(actor, args.task, args.threshold)
     if response is not None:
         print("\n" + response)
     if args.plot:
         print(f"wrote {plot_memberships(actor, args.plot)}")
     return 0
+
+
+def _belief_response(actor: MCOTSK, name: str | None, threshold: float | None) -> str | None:
+    """``belief_response`` on task ``name``'s belief (a hit above ``threshold``, the task's by default), the robot
+    at the middle of the source's region (or the arena) facing upwind; a hint when an actor reads the belief but
+    no task is named."""
+    from odor_marl.world.belief import BELIEF_FEATURES, situations, world_belief
+    from odor_marl.world.config import make_config
+
+    if not set(BELIEF_FEATURES) <= set(actor.config.input_names):
+        return None
+    if name is None:
+        return "(this actor reads the belief: add --task NAME to see what it does on hand-made beliefs)"
+    config = make_config(name) if threshold is None else make_config(name, belief_threshold=threshold)
+    p = config.plume
+    x_lo, x_hi, y_lo, y_hi = config.source_region or (p.x_min, p.x_max, p.y_min, p.y_max)
+    where = situations(world_belief(config), ((x_lo + x_hi) / 2, (y_lo + y_hi) / 2), p.wind_direction + np.pi)
+    return belief_response(actor, where, BELIEF_FEATURES, 10 * config.belief_threshold, 10 * config.step_duration)
 
 
 def study_command(args: argparse.Namespace) -> int:

@@ -105,3 +105,42 @@ def loss_response(actor: MCOTSK, heading_sides: tuple[float, ...] = (1.0, -1.0))
             lines.append(f"| {t:g} | " + " | ".join(cells) + " |")
         lines.append("")
     return "\n".join(lines)
+
+
+def belief_response(actor: MCOTSK, situations: dict[str, np.ndarray], belief_names: tuple[str, ...],
+                    hit_reading: float, quiet_for: float) -> str | None:  # fmt: skip
+    """What an actor that reads the belief (``direct`` actions on ``belief_names`` and others) does on hand-made
+    beliefs: per situation (``odor_marl.world.belief.situations``: name -> the belief's numbers), its turn
+    (degrees, + = left) and step (m) with no reading for ``quiet_for`` s (``t_since``) and with a hit now
+    (reading ``hit_reading``, ``t_since`` 0); every other input 0. None for an actor without those inputs."""
+    cfg = actor.config
+    names = list(cfg.input_names)
+    if cfg.action_model != "direct" or not set(belief_names) <= set(names):
+        return None
+    x = np.zeros((2, len(situations), len(names)), np.float32)
+    for j, features in enumerate(situations.values()):
+        x[:, j, [names.index(k) for k in belief_names]] = features
+    if "C_t" in names:
+        x[1, :, names.index("C_t")] = hit_reading
+    if "t_since" in names:
+        x[0, :, names.index("t_since")] = quiet_for
+    was_training = actor.training
+    actor.eval()
+    with torch.no_grad():
+        act = actor.physical(torch.from_numpy(x)).numpy()
+    actor.train(was_training)
+    others = [k for k in names if k not in belief_names and k not in ("C_t", "t_since")]
+    rest = f"; {', '.join(others)} at 0" if others else ""
+    lines = [f"On hand-made beliefs (robot facing upwind{rest}): turn in deg "
+             f"(+ = left) and step in m, with no reading for {quiet_for:g} s and with a hit now "
+             f"(C_t = {hit_reading:g})",
+             "| belief | entropy (bits) | mean along, left (m) | spread (m) | mass ahead, left, behind, right | "
+             "no reading | a hit now |", "|---|---|---|---|---|---|---|"]  # fmt: skip
+    at = {k: belief_names.index(k) for k in belief_names}
+    for j, (name, f) in enumerate(situations.items()):
+        mass = ", ".join(f"{f[at[k]]:.2f}" for k in ("mass_ahead", "mass_left", "mass_behind", "mass_right"))
+        quiet, hit = (f"{np.degrees(a[j, 0]):+.0f} deg, {a[j, 1]:.2f} m" for a in act)
+        mean = f"{f[at['belief_along']]:+.1f}, {f[at['belief_left']]:+.1f}"
+        lines.append(f"| {name} | {f[at['belief_entropy']]:.1f} | {mean} | {f[at['belief_spread']]:.1f} | {mass} | "
+                     f"{quiet} | {hit} |")  # fmt: skip
+    return "\n".join(lines)

@@ -97,3 +97,36 @@ def test_a_belief_threshold_the_map_lacks_is_refused_by_name():
 
     with pytest.raises(ValueError, match="belief_threshold = 0.2 is not one of this world's detection map thresholds"):
         SearchCore(make_config("search_lateral_v0", observations=["belief"], belief_threshold=0.2), 1)
+
+
+def test_the_hand_made_situations_have_their_geometry():
+    """``situations`` on a 40 x 40 m arena of 0.5 m cells, P(hit) 0.1 everywhere, the robot at (20, 20) facing
+    0.7 rad: a blob of sigma 1 m at (along, left) has its mean there, the radial spread sigma sqrt(2) and all its
+    mass in its quarter; the split pair (8, +-6) its mean at (8, 0), spread sqrt(36 + 2 sigma^2), equal masses
+    left and right; the prior its log2(cells) bits; every hit chance 0.1."""
+    from odor_marl.world.belief import SITUATIONS, situations
+
+    belief = Belief(DetectionMap(np.full((1, 3, 3), 0.1), (1.0,), 1.0, -1.0, -1.0, 1), (0.0, 40.0, 0.0, 40.0), 1.0,
+                    cell=0.5)  # fmt: skip
+    out = situations(belief, (20.0, 20.0), 0.7)
+    assert list(out) == [name for name, _ in SITUATIONS]
+    at = {k: i for i, k in enumerate(BELIEF_FEATURES)}
+    quarter = {(5.0, 0.0): "mass_ahead", (15.0, 0.0): "mass_ahead", (0.0, 5.0): "mass_left",
+               (0.0, -5.0): "mass_right", (-5.0, 0.0): "mass_behind"}  # fmt: skip
+    for name, blobs in SITUATIONS:
+        f = out[name]
+        assert f[at["p_hit_here"]] == pytest.approx(0.1)
+        assert f[[at[k] for k in ("mass_ahead", "mass_left", "mass_behind", "mass_right")]].sum() == pytest.approx(1)
+        if not blobs:
+            assert f[at["belief_entropy"]] == pytest.approx(np.log2(80 * 80))
+            assert abs(f[at["belief_along"]]) < 1e-9 and abs(f[at["belief_left"]]) < 1e-9
+        elif len(blobs) == 1 and blobs[0][2] == 1.0:
+            along, left, _ = blobs[0]
+            assert f[[at["belief_along"], at["belief_left"]]] == pytest.approx([along, left], abs=1e-3)
+            assert f[at["belief_spread"]] == pytest.approx(np.sqrt(2), abs=1e-3)
+            assert f[at[quarter[(along, left)]]] == pytest.approx(1.0, abs=1e-3)
+        elif len(blobs) == 2:
+            assert f[[at["belief_along"], at["belief_left"]]] == pytest.approx([8.0, 0.0], abs=1e-3)
+            assert f[at["belief_spread"]] == pytest.approx(np.sqrt(38), abs=1e-3)
+    split = situations(belief, (20.0, 20.0), 0.0)["split ahead-left and ahead-right"]  # the grid's own symmetry
+    assert split[at["mass_left"]] == pytest.approx(split[at["mass_right"]], abs=1e-12)

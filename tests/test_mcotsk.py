@@ -206,3 +206,43 @@ def test_supervised_training_is_seeded():
     c, hc = train_supervised(x, y, config=SupervisedConfig(patience=5, max_epochs=30, seed=5))
     assert ha["validation"] == hb["validation"] and ha["validation"] != hc["validation"]
     assert all(torch.equal(p, q) for p, q in zip(a.state_dict().values(), b.state_dict().values(), strict=True))
+
+
+def _belief_actor() -> MCOTSK:
+    """One rule on (C_t, the belief's nine numbers, t_since), direct actions: y = belief_left + 10 C_t, turn
+    = pi tanh(0.1 y) rad, step = 0.5 m (omega_step = 0)."""
+    from odor_marl.world.belief import BELIEF_FEATURES
+
+    names = ("C_t", *BELIEF_FEATURES, "t_since")
+    cfg = MCOTSKConfig(n_inputs=len(names), n_rules=1, n_outputs=2, output_bounds=((-np.pi, np.pi), (0.0, 1.0)),
+                       output_names=("turn", "step"), input_names=names, action_model="direct", **PLAIN)  # fmt: skip
+    m = MCOTSK(cfg).eval()
+    with torch.no_grad():
+        m.consequent.zero_()
+        m.consequent[0, 1 + names.index("belief_left")] = 1.0
+        m.consequent[0, 1 + names.index("C_t")] = 10.0
+        m.omega.copy_(torch.tensor([[0.1], [0.0]]))
+    return m
+
+
+def test_belief_response_reads_the_actor_on_hand_made_beliefs(tmp_path, capsys):
+    """The hand-worked actor on a belief 5 m to its left: pi tanh(0.5) = 83.2 deg with no reading, pi tanh(0.8) =
+    119.5 deg with a hit of 0.3; to its right -83.2 deg and pi tanh(-0.2) = -35.5 deg; a step of 0.5 m throughout.
+    Through the command: a hint without --task, the situations with it."""
+    from experiments.cli import main
+    from mcofis.rules import belief_response
+    from odor_marl.world.belief import BELIEF_FEATURES
+
+    left, right = np.zeros(len(BELIEF_FEATURES)), np.zeros(len(BELIEF_FEATURES))
+    left[BELIEF_FEATURES.index("belief_left")], right[BELIEF_FEATURES.index("belief_left")] = 5.0, -5.0
+    text = belief_response(_belief_actor(), {"left": left, "right": right}, BELIEF_FEATURES, 0.3, 10.0)
+    rows = [line for line in text.splitlines() if line.startswith("| left") or line.startswith("| right")]
+    assert rows[0].endswith("| +83 deg, 0.50 m | +120 deg, 0.50 m |")
+    assert rows[1].endswith("| -83 deg, 0.50 m | -36 deg, 0.50 m |")
+    assert belief_response(_plain(), {"left": left}, BELIEF_FEATURES, 0.3, 10.0) is None
+    _belief_actor().save(tmp_path / "belief.pt")
+    assert main(["rules", str(tmp_path / "belief.pt")]) == 0
+    assert "add --task NAME" in capsys.readouterr().out
+    assert main(["rules", str(tmp_path / "belief.pt"), "--task", "search_far_v1", "--threshold", "0.03"]) == 0
+    out = capsys.readouterr().out
+    assert "| concentrated 5 m to the left |" in out and "| split ahead-left and ahead-right |" in out

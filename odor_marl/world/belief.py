@@ -14,8 +14,9 @@ readings are not used.
 
 ``features`` summarises the belief for each robot in its own frame (``BELIEF_FEATURES``): the entropy (bits), the
 posterior mean's offset along and left of the heading (m), the spread (m), the belief mass ahead, left, behind
-and right (quarter planes around the heading), and the chance of a hit where the robot stands. These describe
-the belief; they leave the decision (which infotaxis takes by scoring moves) to whoever reads them.
+and right (quarter planes around the heading, a cell on a boundary shared equally), and the chance of a hit where
+the robot stands. These describe the belief; they leave the decision (which infotaxis takes by scoring moves) to
+whoever reads them.
 """
 
 from __future__ import annotations
@@ -145,10 +146,10 @@ class Belief:
         off = mean - position
         along, left = c * off[..., 0] + s * off[..., 1], -s * off[..., 0] + c * off[..., 1]
         dx, dy = gx - position[..., 0, None, None], gy - position[..., 1, None, None]  # (B, N, nx, ny)
-        angle = np.arctan2(-s[..., None, None] * dx + c[..., None, None] * dy, c[..., None, None] * dx
-                           + s[..., None, None] * dy)  # fmt: skip
-        quarter = np.floor((angle + np.pi / 4) / (np.pi / 2)).astype(np.int64) % 4  # 0 ahead, 1 left, 2 behind, 3 right
-        mass = np.stack([np.where(quarter == q, mine, 0.0).sum(axis=(2, 3)) for q in range(4)], -1)
+        u = c[..., None, None] * dx + s[..., None, None] * dy  # each cell along the heading (m)
+        v = -s[..., None, None] * dx + c[..., None, None] * dy  # and to its left
+        mass = np.stack([(mine * _quarter(x, np.abs(y))).sum(axis=(2, 3)) for x, y in ((u, v), (v, u), (-u, v),
+                                                                                      (-v, u))], -1)  # fmt: skip
         pos = self.group(position)
         w = 1 - (1 - self.window(pos)) * self.found_factor(pos)[..., None, None]  # (B, G, Ng, nx, ny)
         p_hit = (self.p[:, :, None] * w).sum(axis=(3, 4))  # (B, G, Ng)
@@ -165,6 +166,47 @@ class Belief:
         low = np.array([0.0, -span, -span, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
         high = np.array([bits, span, span, span, 1.0, 1.0, 1.0, 1.0, 1.0])
         return low, high
+
+
+#: Hand-made beliefs for reading an actor (``situations``): a name and the Gaussian blobs of the belief, each
+#: (along, left, sigma) in m in the robot's frame, mixed with equal weights; no blob: the belief's prior.
+SITUATIONS = (
+    ("the prior (nothing learnt yet)", ()),
+    ("concentrated 5 m ahead", ((5.0, 0.0, 1.0),)),
+    ("concentrated 15 m ahead", ((15.0, 0.0, 1.0),)),
+    ("concentrated 5 m to the left", ((0.0, 5.0, 1.0),)),
+    ("concentrated 5 m to the right", ((0.0, -5.0, 1.0),)),
+    ("concentrated 5 m behind", ((-5.0, 0.0, 1.0),)),
+    ("spread, 10 m ahead", ((10.0, 0.0, 6.0),)),
+    ("split ahead-left and ahead-right", ((8.0, 6.0, 1.0), (8.0, -6.0, 1.0))),
+)
+
+
+def situations(belief: Belief, position: tuple[float, float], heading: float) -> dict[str, np.ndarray]:
+    """The ``BELIEF_FEATURES`` (9,) of each of ``SITUATIONS`` for a robot at ``position`` (m) facing ``heading``
+    (rad): each blob a Gaussian over the belief's cells, the mixture normalised, nothing found; computed by
+    ``Belief.features`` itself, so they are what an actor reading this belief would see."""
+    c, s = np.cos(heading), np.sin(heading)
+    gx, gy = np.meshgrid(belief.xs, belief.ys, indexing="ij")
+    beliefs = []
+    for _, blobs in SITUATIONS:
+        p = belief.prior.copy() if not blobs else np.zeros_like(belief.prior)
+        for along, left, sigma in blobs:
+            x0, y0 = position[0] + c * along - s * left, position[1] + s * along + c * left
+            p += np.exp(-((gx - x0) ** 2 + (gy - y0) ** 2) / (2 * sigma**2))
+        beliefs.append(p / p.sum())
+    belief.reset(len(SITUATIONS), 1)
+    belief.p[:, 0] = np.stack(beliefs)
+    where = np.broadcast_to(np.asarray(position, dtype=float), (len(SITUATIONS), 1, 2))
+    out = belief.features(where, np.full((len(SITUATIONS), 1), float(heading)))[:, 0]
+    return {name: row for (name, _), row in zip(SITUATIONS, out, strict=True)}
+
+
+def _quarter(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """A cell's share of the quarter plane around the axis it lies ``x`` m along and ``y`` >= 0 m off: 1 inside
+    (x > y), half on a boundary (x = y > 0), a quarter at the robot itself, so that the four masses sum to one
+    and mirror images get equal masses."""
+    return np.where(x > y, 1.0, np.where(x == y, np.where(x > 0, 0.5, 0.25), 0.0))
 
 
 def world_belief(config: SearchConfig) -> Belief:
