@@ -101,32 +101,37 @@ def test_a_belief_threshold_the_map_lacks_is_refused_by_name():
 
 def test_the_hand_made_situations_have_their_geometry():
     """``situations`` on a 40 x 40 m arena of 0.5 m cells, P(hit) 0.1 everywhere, the robot at (20, 20) facing
-    0.7 rad: a blob of sigma 1 m at (along, left) has its mean there, the radial spread sigma sqrt(2) and all its
-    mass in its quarter; the split pair (8, +-6) its mean at (8, 0), spread sqrt(36 + 2 sigma^2), equal masses
-    left and right; the prior its log2(cells) bits; every hit chance 0.1."""
+    0.7 rad: blobs of sigma 1 m at (along, left) c_k have their mean at the centres' mean c, the radial spread
+    sqrt(mean |c_k - c|^2 + 2 sigma^2), a single blob all its mass in its quarter; a split pair equal masses on
+    its two sides (facing along the grid); the prior its log2(cells) bits; the four masses sum to one, and every
+    hit chance is 0.1."""
     from odor_marl.world.belief import SITUATIONS, situations
 
     belief = Belief(DetectionMap(np.full((1, 3, 3), 0.1), (1.0,), 1.0, -1.0, -1.0, 1), (0.0, 40.0, 0.0, 40.0), 1.0,
                     cell=0.5)  # fmt: skip
-    out = situations(belief, (20.0, 20.0), 0.7)
+    out, aligned = situations(belief, (20.0, 20.0), 0.7), situations(belief, (20.0, 20.0), 0.0)
     assert list(out) == [name for name, _ in SITUATIONS]
     at = {k: i for i, k in enumerate(BELIEF_FEATURES)}
+    masses = [at[k] for k in ("mass_ahead", "mass_left", "mass_behind", "mass_right")]
     quarter = {(5.0, 0.0): "mass_ahead", (15.0, 0.0): "mass_ahead", (0.0, 5.0): "mass_left",
                (0.0, -5.0): "mass_right", (-5.0, 0.0): "mass_behind"}  # fmt: skip
     for name, blobs in SITUATIONS:
         f = out[name]
         assert f[at["p_hit_here"]] == pytest.approx(0.1)
-        assert f[[at[k] for k in ("mass_ahead", "mass_left", "mass_behind", "mass_right")]].sum() == pytest.approx(1)
+        assert f[masses].sum() == pytest.approx(1)
         if not blobs:
             assert f[at["belief_entropy"]] == pytest.approx(np.log2(80 * 80))
             assert abs(f[at["belief_along"]]) < 1e-9 and abs(f[at["belief_left"]]) < 1e-9
-        elif len(blobs) == 1 and blobs[0][2] == 1.0:
-            along, left, _ = blobs[0]
-            assert f[[at["belief_along"], at["belief_left"]]] == pytest.approx([along, left], abs=1e-3)
-            assert f[at["belief_spread"]] == pytest.approx(np.sqrt(2), abs=1e-3)
-            assert f[at[quarter[(along, left)]]] == pytest.approx(1.0, abs=1e-3)
-        elif len(blobs) == 2:
-            assert f[[at["belief_along"], at["belief_left"]]] == pytest.approx([8.0, 0.0], abs=1e-3)
-            assert f[at["belief_spread"]] == pytest.approx(np.sqrt(38), abs=1e-3)
-    split = situations(belief, (20.0, 20.0), 0.0)["split ahead-left and ahead-right"]  # the grid's own symmetry
-    assert split[at["mass_left"]] == pytest.approx(split[at["mass_right"]], abs=1e-12)
+            continue
+        centres = np.array([b[:2] for b in blobs])
+        if any(b[2] != 1.0 for b in blobs):
+            continue
+        mean = centres.mean(0)
+        assert f[[at["belief_along"], at["belief_left"]]] == pytest.approx(mean, abs=1e-3)
+        spread = np.sqrt(((centres - mean) ** 2).sum(1).mean() + 2)
+        assert f[at["belief_spread"]] == pytest.approx(spread, abs=1e-3)
+        if len(blobs) == 1:
+            assert f[at[quarter[tuple(blobs[0][:2])]]] == pytest.approx(1.0, abs=1e-3)
+        else:
+            split = aligned[name]  # facing along the grid: the two sides are mirror images cell for cell
+            assert split[at["mass_left"]] == pytest.approx(split[at["mass_right"]], abs=1e-12)

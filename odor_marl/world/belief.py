@@ -179,6 +179,7 @@ SITUATIONS = (
     ("concentrated 5 m behind", ((-5.0, 0.0, 1.0),)),
     ("spread, 10 m ahead", ((10.0, 0.0, 6.0),)),
     ("split ahead-left and ahead-right", ((8.0, 6.0, 1.0), (8.0, -6.0, 1.0))),
+    ("split left and right", ((0.0, 6.0, 1.0), (0.0, -6.0, 1.0))),
 )
 
 
