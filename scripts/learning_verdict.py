@@ -7,7 +7,8 @@ Every world (task folder) of every study folder given is judged as ``odor-marl s
 its cached units and with the study's own reward setting (``experiments.studies.learning_report.verdict_rows``):
 the best learner from the clone, whether it improves on the clone and the teacher (p < 0.05, no seed more than 5
 points below its clone) and whether it reaches the CEM. Prints a markdown table and the count of worlds improved at
-20 seeds or more; ``--out`` also writes the table, ``--json`` the rows.
+20 seeds or more; ``--out`` also writes the table, ``--json`` the rows. ``--arms``: instead, every arm of every
+world, its success, margin over the clone and odour share (``learning_report.arm_table``).
 """
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from experiments.studies.learning_report import verdict_rows, verdict_table
+from experiments.studies.learning_report import arm_table, verdict_rows, verdict_table
 from odor_marl.io import atomic_path, write_json
 
 
@@ -26,13 +27,14 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("studies", type=Path, nargs="+", help="learning study folders")
     parser.add_argument("--out", type=Path, help="also write the table here (markdown)")
     parser.add_argument("--json", type=Path, help="also write the rows here")
+    parser.add_argument("--arms", action="store_true", help="every arm of every world instead of the verdict")
     args = parser.parse_args(argv)
     try:
-        rows = [row for study in args.studies for row in verdict_rows(study)]
+        rows = [] if args.arms else [row for study in args.studies for row in verdict_rows(study)]
+        text = arm_table(args.studies) if args.arms else verdict_table(rows)
     except ValueError as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
-    text = verdict_table(rows)
     print(text, end="")
     if args.out:
         with atomic_path(args.out) as tmp:

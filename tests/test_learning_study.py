@@ -175,7 +175,7 @@ def _unit(seed: int, rates: dict[str, float]) -> dict:
 def test_the_verdict_over_worlds_counts_a_learner_that_beats_clone_and_teacher_and_is_stable(tmp_path, worst):
     """20 hand-made seeds: PPO 10 points above its clone on every seed but one, which is ``worst`` below it. Above
     the clone and the teacher at p < 0.05 either way; stable only when no seed is more than 5 points below."""
-    from experiments.studies.learning_report import verdict_rows, verdict_table
+    from experiments.studies.learning_report import arm_table, verdict_rows, verdict_table
     from odor_marl.io import write_json
 
     study = tmp_path / "study"
@@ -197,6 +197,11 @@ def test_the_verdict_over_worlds_counts_a_learner_that_beats_clone_and_teacher_a
     assert ("1 of 1 judged (toy)" in text) == (worst >= -0.05)
     with pytest.raises(ValueError, match="not a learning study"):
         verdict_rows(tmp_path)
+    arms = {line.split(" | ")[0]: line for line in arm_table([study]).splitlines() if line.startswith("| ")}
+    assert set(arms) == {"| arm", "| teacher", "| bc", "| dagger", "| dagger + ppo", "| cem"}
+    margin = (19 * 0.10 + worst) / 20  # over a mean clone of 0.40 + 0.01 x (7 x 0 + 7 x 1 + 6 x 2) / 20 = 0.4095
+    ppo = f"| dagger + ppo | {100 * (0.4095 + margin):.1f} (+{100 * margin:.1f}, p = "
+    assert arms["| dagger + ppo"].startswith(ppo)
 
 
 def test_the_study_report_says_when_the_ceiling_went_unchecked():

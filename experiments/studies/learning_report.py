@@ -158,23 +158,28 @@ def units_of(task: Path) -> list[dict]:
     return units
 
 
-def verdict_rows(study: Path) -> list[dict]:
-    """One row per world of the learning study in folder ``study`` (from its cached units, seed 0 up to the first
-    missing one): the seeds, the teacher and the DAgger clone, the best learner from the clone (one that *improves*,
-    else the highest mean success), its margins, its lowest seed against that seed's clone, the CEM where the study
-    ran it. The target's two parts apart: it *improves* (beats the clone and the teacher at p < 0.05, no seed more
-    than 5 points below its clone) and it *reaches the ceiling* (within 3 points of the CEM or above)."""
+def judged_worlds(study: Path):
+    """(world, the study's ``learning`` settings, ``summarise_task``'s judgement, seeds) for every world of the
+    learning study in folder ``study`` with cached units (seed 0 up to the first missing one)."""
     config = read_json(study / "config.json")
     if not isinstance(config, dict) or "learning" not in config:
         raise ValueError(f"{study} is not a learning study's folder (no config.json with a 'learning' section)")
     learning = config["learning"]
-    rows = []
     for task in sorted(p for p in study.iterdir() if p.is_dir()):
         units = units_of(task)
-        if not units:
-            continue
-        bench = benchmark_unit(learning["benchmark"], task.name, learning["test_trials"])
-        t = summarise_task(units, bench)
+        if units:
+            bench = benchmark_unit(learning["benchmark"], task.name, learning["test_trials"])
+            yield task.name, learning, summarise_task(units, bench), len(units)
+
+
+def verdict_rows(study: Path) -> list[dict]:
+    """One row per world of the learning study in folder ``study`` (``judged_worlds``): the seeds, the teacher and
+    the DAgger clone, the best learner from the clone (one that *improves*, else the highest mean success), its
+    margins, its lowest seed against that seed's clone, the CEM where the study ran it. The target's two parts
+    apart: it *improves* (beats the clone and the teacher at p < 0.05, no seed more than 5 points below its clone)
+    and it *reaches the ceiling* (within 3 points of the CEM or above)."""
+    rows = []
+    for name, learning, t, seeds in judged_worlds(study):
         learners = [a for a in FROM_CLONE if a in t["verdicts"]]
         if not learners:
             continue
@@ -182,8 +187,8 @@ def verdict_rows(study: Path) -> list[dict]:
         best = max(learners, key=lambda a: (improves[a], t["rows"][a]["success"]["mean"]))
         v, r = t["verdicts"][best], t["rows"][best]
         cem = t["rows"].get("cem")
-        rows.append({"world": task.name, "study": study.name, "reward": learning.get("reward", "paper"),
-                     "seeds": len(units), "teacher": t["rows"]["teacher"]["success"],
+        rows.append({"world": name, "study": study.name, "reward": learning.get("reward", "paper"),
+                     "seeds": seeds, "teacher": t["rows"]["teacher"]["success"],
                      "dagger": t["rows"]["dagger"]["success"], "learner": best, "success": r["success"],
                      "vs_clone": r["vs_clone"], "vs_teacher": r["vs_teacher"],
                      "lowest_vs_clone": v["lowest_vs_clone"], "odour_share": r["odour_share"],
@@ -209,3 +214,28 @@ def verdict_table(rows: list[dict]) -> str:
     lines += ["", f"Worlds where the reinforced stage improves on its clone and its teacher at 20 seeds or more: "
                   f"{len(met)} of {len(worlds)} judged" + (f" ({', '.join(met)})" if met else "") + "."]  # fmt: skip
     return "\n".join(lines) + "\n"
+
+
+def arm_table(studies: list[Path]) -> str:
+    """Every arm of every world of ``studies`` as a markdown table, an arm a row and a world a column: its success
+    (%, mean over seeds), its margin over the DAgger clone (points, with p) and its odour share."""
+    worlds = [(name, seeds, t["rows"]) for study in studies for name, _, t, seeds in judged_worlds(study)]
+    arms = [a for a in ("teacher", "bc", "dagger", *FROM_CLONE, "ppo only", "cem")
+            if any(a in rows for _, _, rows in worlds)]  # fmt: skip
+    lines = ["| arm | " + " | ".join(f"`{name}` ({seeds} seeds)" for name, seeds, _ in worlds) + " |",
+             "|---" * (len(worlds) + 1) + "|"]  # fmt: skip
+    for arm in arms:
+        cells = []
+        for _, _, rows in worlds:
+            r = rows.get(arm)
+            cells.append("-" if r is None else f"{100 * r['success']['mean']:.1f} ({_short(r['vs_clone'])}; "
+                                                f"odour {100 * r['odour_share']['mean']:+.1f})")  # fmt: skip
+        lines.append(f"| {arm} | " + " | ".join(cells) + " |")
+    lines += ["", "(success on the test trials, %, mean over seeds; in brackets its margin over the DAgger clone, "
+                  "points, p from a paired t-test over seeds, and its odour share, points)"]  # fmt: skip
+    return "\n".join(lines) + "\n"
+
+
+def _short(cell: dict) -> str:
+    p = cell.get("p_value")
+    return f"{100 * cell['mean']:+.1f}" + ("" if p is None or not np.isfinite(p) else f", p = {p:.2g}")
