@@ -249,3 +249,20 @@ def test_a_v1_task_is_fuzzy_infotaxis_the_teacher_space_aware_infotaxis_the_acto
     w.teacher.act(obs, Sensed.from_core(core))  # the teacher takes in the last readings as it acts
     np.testing.assert_allclose(w.teacher.belief, core.belief.p, rtol=1e-12, atol=1e-300)
     assert w.grid_actor(0).config == w.actor
+
+
+def test_a_study_being_extended_by_arms_is_judged_on_the_arms_every_seed_has(tmp_path):
+    """Seeds 0-1 with a CEM arm, seed 2 without (its unit from before the arm was added): the table and the
+    verdict leave the CEM out instead of failing."""
+    from experiments.studies.learning_report import arm_table, verdict_rows
+    from odor_marl.io import write_json
+
+    study = tmp_path / "study"
+    write_json(study / "config.json", {"learning": {"benchmark": str(tmp_path / "none"), "test_trials": 100}})
+    for s in range(3):
+        rates = {"teacher": 0.45, "bc": 0.4, "dagger": 0.4, "dagger + ppo": 0.5} | ({"cem": 0.5} if s < 2 else {})
+        write_json(study / "toy" / f"seed_{s}" / "unit.json", _unit(s, rates))
+    rows = [line.split(" | ")[0] for line in arm_table([study]).splitlines() if line.startswith("| ")]
+    assert rows == ["| arm", "| teacher", "| bc", "| dagger", "| dagger + ppo"]
+    (row,) = verdict_rows(study)
+    assert row["seeds"] == 3 and row["cem"] is None

@@ -48,7 +48,7 @@ def mean_curve(units: list[dict], arm: str) -> dict:
 def summarise_task(units: list[dict], bench: dict | None) -> dict:
     rows, ceiling, info = judge_arms(units, bench, clone="dagger")
     rate = {a: np.array([u["success"][a] for u in units]) for a in rows}
-    curves = {arm: mean_curve(units, arm) for arm in units[0]["curves"]}
+    curves = {arm: mean_curve(units, arm) for arm in units[0]["curves"] if all(arm in u["curves"] for u in units)}
     verdicts = {}
     for arm in (a for a in FROM_CLONE if a in rows):
         r = rows[arm]
@@ -69,8 +69,8 @@ def summarise_task(units: list[dict], bench: dict | None) -> dict:
             "dagger_closes_gap": bool(gap >= TARGET["dagger"]), "bc_vs_teacher": rows["bc"]["vs_teacher"]["mean"],
             "teacher": units[0]["teacher"], "dagger_rounds": [len(u["dagger"]) - 1 for u in units],
             "seconds": [u["seconds"] for u in units],
-            "seconds_per_arm": {a: float(np.mean([u["seconds_per_arm"][a] for u in units]))
-                                for a in units[0]["seconds_per_arm"]}}  # fmt: skip
+            "seconds_per_arm": {a: float(np.mean([u["seconds_per_arm"][a] for u in units])) for a in rows
+                                if a in units[0]["seconds_per_arm"]}}  # fmt: skip
 
 
 def summarise_learning(per_task: dict[str, list[dict]], cfg) -> dict:

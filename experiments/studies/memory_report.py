@@ -44,8 +44,10 @@ def benchmark_unit(folder: str, name: str, trials: int) -> dict | None:
 
 def judge_arms(units: list[dict], bench: dict | None, clone: str = "bc") -> tuple[dict, float | None, dict]:
     """Per arm of the units (one per seed): success, masked twin, odour share, margins over the teacher, the arm
-    ``clone``, the benchmark's blind ceiling and infotaxis; and that ceiling and infotaxis."""
-    arms = [a for a in units[0]["success"] if not a.endswith("(odour masked)")]
+    ``clone``, the benchmark's blind ceiling and infotaxis; and that ceiling and infotaxis. Arms that not every
+    unit has (a study being extended by arms) are left out."""
+    arms = [a for a in units[0]["success"]
+            if not a.endswith("(odour masked)") and all(a in u["success"] for u in units)]  # fmt: skip
     rate = {a: [u["success"][a] for u in units] for a in arms}
     rows = {}
     ceiling = bench["blind_ceiling"]["success"] if bench else None
