@@ -36,6 +36,16 @@ def rule_table(actor: MCOTSK) -> list[dict]:
     return rows
 
 
+def _physical(actor: MCOTSK, x: torch.Tensor) -> np.ndarray:
+    """``actor.physical(x)`` as numpy, read in eval mode (no DropRule) without gradients; the actor's mode restored."""
+    was_training = actor.training
+    actor.eval()
+    with torch.no_grad():
+        out = actor.physical(x).numpy()
+    actor.train(was_training)
+    return out
+
+
 def format_rules(actor: MCOTSK) -> str:
     """The rule base as text: IF C_t is about c (+-w) AND ... THEN y = ...; weights per output.
 
@@ -45,11 +55,7 @@ def format_rules(actor: MCOTSK) -> str:
     lines = [f"MCOTSK: {cfg.n_rules} rules, inputs {list(cfg.input_names)}, outputs {list(cfg.output_names)} "
              f"(firing={cfg.firing}, consequent={cfg.consequent}, layer_norm={cfg.layer_norm})"]  # fmt: skip
     centres = torch.as_tensor([[r["centre"][k] for k in cfg.input_names] for r in rule_table(actor)])
-    was_training = actor.training
-    actor.eval()  # no DropRule while reading the rules
-    with torch.no_grad():
-        at_centre = actor.physical(centres).numpy()
-    actor.train(was_training)
+    at_centre = _physical(actor, centres)
     for row, act in zip(rule_table(actor), at_centre, strict=True):
         cond = " AND ".join(f"{k} is about {row['centre'][k]:.3g} (+-{row['width'][k]:.2g})" for k in cfg.input_names)
         cons = row["consequent"]
@@ -89,11 +95,7 @@ def loss_response(actor: MCOTSK, heading_sides: tuple[float, ...] = (1.0, -1.0))
         x[..., names.index("sin_rel")] = side
         if "cos_rel" in names:
             x[..., names.index("cos_rel")] = np.sqrt(1 - side**2)
-        was_training = actor.training
-        actor.eval()
-        with torch.no_grad():
-            act = actor.physical(torch.from_numpy(x)).numpy()
-        actor.train(was_training)
+        act = _physical(actor, torch.from_numpy(x))
         where = "left" if side > 0 else "right"
         lines.append(f"No reading, heading {abs(np.degrees(np.arcsin(side))):.0f} deg to the {where} of upwind: "
                      "heading offset from upwind in deg (step in m) by seconds since the last detection (rows) and "
@@ -124,11 +126,7 @@ def belief_response(actor: MCOTSK, situations: dict[str, np.ndarray], belief_nam
         x[1, :, names.index("C_t")] = hit_reading
     if "t_since" in names:
         x[0, :, names.index("t_since")] = quiet_for
-    was_training = actor.training
-    actor.eval()
-    with torch.no_grad():
-        act = actor.physical(torch.from_numpy(x)).numpy()
-    actor.train(was_training)
+    act = _physical(actor, torch.from_numpy(x))
     others = [k for k in names if k not in belief_names and k not in ("C_t", "t_since")]
     rest = f"; {', '.join(others)} at 0" if others else ""
     lines = [f"On hand-made beliefs (robot facing upwind{rest}): turn in deg "

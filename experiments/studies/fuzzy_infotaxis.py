@@ -27,13 +27,17 @@ from odor_marl.world.detection import stored_detection_map
 from odor_marl.world.observations import feature_bounds, feature_names
 from odor_marl.world.tasks import task
 
-#: The fuzzy-infotaxis actor's inputs: its reading, the belief's nine numbers in its frame, its time since a detection.
+#: What the fuzzy-infotaxis actor of a v1 task observes: its reading, the belief's nine numbers in its own frame
+#: (``odor_marl.world.belief``: entropy, the mean's offset along and left, the spread, the mass ahead / left / behind
+#: / right, the hit chance here) and its time since the last detection.
 BELIEF_ACTOR = ("concentration", "belief", "since_detection")
 
 
 def infotaxis_world(out: Path, name: str, cfg: LearningConfig) -> World:
-    """v1 task ``name`` for fuzzy infotaxis: space-aware infotaxis teaching at its calibration-best threshold (cached
-    in ``out/NAME/teacher.json``) an MCOTSK (Eqs. 1-5) with direct actions on ``BELIEF_ACTOR``, one belief for both."""
+    """v1 task ``name`` (its robots know their position, its source is drawn per episode) for fuzzy infotaxis: the
+    teacher is space-aware infotaxis, its detection threshold chosen on the calibration trials (cached in
+    ``out/NAME/teacher.json``); the actor an MCOTSK (Eqs. 1-5, no LayerNorm or ReLU) with the direct action model
+    on ``BELIEF_ACTOR``, its belief kept at the teacher's threshold, so that the two read the same belief."""
     plain = make_config(task(name).test)
     detection, n = stored_detection_map(plain), cfg.calibration_trials
     key = {"task": plain.to_dict(), "trials": n, "detection": detection.world, "numerics": numerics.record()}

@@ -186,7 +186,8 @@ SITUATIONS = (
 def situations(belief: Belief, position: tuple[float, float], heading: float) -> dict[str, np.ndarray]:
     """The ``BELIEF_FEATURES`` (9,) of each of ``SITUATIONS`` for a robot at ``position`` (m) facing ``heading``
     (rad): each blob a Gaussian over the belief's cells, the mixture normalised, nothing found; computed by
-    ``Belief.features`` itself, so they are what an actor reading this belief would see."""
+    ``Belief.features`` itself, so they are what an actor reading this belief would see. Resets ``belief``: its
+    state afterwards holds the situations."""
     c, s = np.cos(heading), np.sin(heading)
     gx, gy = np.meshgrid(belief.xs, belief.ys, indexing="ij")
     beliefs = []
