@@ -94,7 +94,13 @@ class DAggerConfig:
 class DDPGConfig:
     """Hyperparameters. From the paper: buffer 5,000, batch 32, actor lr 1e-4, critic lr 2e-3, rho 0.9.
     From the authors' code: gamma 0.9, exploration noise std 1.0 decaying by 1e-4 per learning step to
-    0.1, learning after 3 x batch transitions, the critic's form; their code uses rho = 0.99 (tau = 0.01)."""
+    0.1, learning after 3 x batch transitions, the critic's form; their code uses rho = 0.99 (tau = 0.01).
+
+    ``anchor`` (ours; 0, the default, is the paper's Eq. 8): with anchor > 0 the actor's loss takes TD3+BC's form
+    (Fujimoto and Gu 2021) with the starting actor (the clone) in place of the data's actions,
+    -q(s, pi(s)) / mean|q| + anchor * |pi(s) - pi_start(s)|^2, both averaged over the batch (TD3+BC's
+    alpha = 2.5 is anchor = 0.4): DDPG then fine-tunes the clone instead of leaving it wherever a critic fitted
+    on exploration noise points."""
 
     buffer_size: int = 5000
     batch_size: int = 32
@@ -114,6 +120,7 @@ class DDPGConfig:
     twin_critics: bool = False
     target_noise: float = 0.0
     target_noise_clip: float = 0.5
+    anchor: float = 0.0
 
     def __post_init__(self) -> None:
         coerce_numbers(self)
@@ -134,6 +141,7 @@ class DDPGConfig:
         check_int("policy_delay", self.policy_delay, 1, 1000)
         check_number("target_noise", self.target_noise, 0.0, 10.0)
         check_number("target_noise_clip", self.target_noise_clip, 0.0, 10.0)
+        check_number("anchor", self.anchor, 0.0, 1e6)
         check_bool("twin_critics", self.twin_critics)
 
 

@@ -28,9 +28,10 @@ from odor_marl.world.core import SearchCore
 
 
 def reference_ddpg_update(agent: DDPG) -> dict[str, float]:
-    """One critic step (Eq. 7), one actor step (Eq. 8), soft target updates (Eqs. 9-10) of ``agent``, once its
-    buffer holds ``learning_starts`` (and at least a batch of) transitions; DropRule from torch's global
-    generator. ``agent`` must never have been updated by the library (its networks would be stacked views)."""
+    """One critic step (Eq. 7), one actor step (Eq. 8, or TD3+BC's form with ``anchor``), soft target updates
+    (Eqs. 9-10) of ``agent``, once its buffer holds ``learning_starts`` (and at least a batch of) transitions;
+    DropRule from torch's global generator. ``agent`` must never have been updated by the library (its networks
+    would be stacked views)."""
     c = agent.config
     if agent.buffer.count < max(c.learning_starts, c.batch_size):
         return {}
@@ -52,7 +53,15 @@ def reference_ddpg_update(agent: DDPG) -> dict[str, float]:
     policy_step = agent.learn_steps >= c.actor_delay and agent.learn_steps % c.policy_delay == 0
     if policy_step:
         agent.actor.train()
-        actor_loss = -agent.q(agent.critics[:1], s, agent.actor(s))[0].mean()
+        pi = agent.actor(s)
+        q = agent.q(agent.critics[:1], s, pi)[0]
+        if c.anchor > 0:  # TD3+BC's form, anchored to the starting actor
+            with torch.no_grad():
+                start = agent.actor_start(s)
+            scale = q.abs().mean().detach().clamp_min(1e-8)
+            actor_loss = -q.mean() / scale + c.anchor * ((pi - start) ** 2).sum(-1).mean()
+        else:
+            actor_loss = -q.mean()
         agent.actor_opt.zero_grad()
         actor_loss.backward()
         agent.actor_opt.step()

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 import torch
 
-from mcofis.algorithms.ddpg import DDPG, Critic, DDPGConfig, soft_update, td_target
+from mcofis.algorithms.ddpg import DDPG, Critic, DDPGConfig, actor_objective, soft_update, td_target
 from mcofis.algorithms.replay import ReplayBuffer
 from mcofis.model import MCOTSK, MCOTSKConfig
 from mcofis.trainer import TrainConfig, Trainer, train
@@ -50,6 +50,42 @@ def test_critic_td_loss_falls_on_a_fixed_buffer(grid_actor):
     assert np.mean(losses[-50:]) < 0.3 * np.mean(losses[:50])
 
 
+def test_the_anchored_actor_loss_and_its_gradient_by_hand():
+    """q = (-2, -4), pi = (0.5, 0), the clone's actions 0, anchor 0.4: -mean q / mean|q| = 3 / 3 = 1, plus
+    0.4 * mean(0.25, 0) = 0.05; d/dq = -1 / (2 * 3) each (mean|q| held constant), d/dpi = 0.4 * 2 * 0.5 / 2 = 0.2
+    and 0. With anchor 0 it is Eq. 8, -mean q = 3, d/dq = -1/2."""
+    q = torch.tensor([[-2.0, -4.0]], requires_grad=True)
+    pi = torch.tensor([[[0.5], [0.0]]], requires_grad=True)
+    loss = actor_objective(q, pi, torch.zeros(1, 2, 1), 0.4, lambda x: x.mean(-1))
+    assert loss.tolist() == pytest.approx([1.05])
+    dq, dpi = torch.autograd.grad(loss.sum(), [q, pi])
+    assert dq.flatten().tolist() == pytest.approx([-1 / 6, -1 / 6])
+    assert dpi.flatten().tolist() == pytest.approx([0.2, 0.0])
+    paper = actor_objective(q, pi, None, 0.0, lambda x: x.mean(-1))
+    assert paper.tolist() == [3.0]
+    assert torch.autograd.grad(paper.sum(), q)[0].tolist() == [[-0.5, -0.5]]
+
+
+def test_a_strong_anchor_keeps_ddpg_at_its_clone_and_none_lets_it_go(grid_actor):
+    """The same critic steps on one buffer whose reward pulls the second action up: with anchor 0 the actor's
+    actions move away from the starting actor's; with anchor 100 they stay within a tenth of that distance."""
+    rng = np.random.default_rng(0)
+    s = rng.normal(size=(256, 2)).astype(np.float32)
+    a = rng.uniform(-1, 1, (256, 3)).astype(np.float32)
+    start = grid_actor()
+    with torch.no_grad():
+        before = start(torch.from_numpy(s))
+    moved = {}
+    for anchor in (0.0, 100.0):
+        agent = DDPG(grid_actor(), DDPGConfig(buffer_size=256, actor_lr=1e-2, anchor=anchor), seed=0)
+        agent.buffer.add(s, a, a[:, 1].copy(), s, np.ones(256, np.float32))
+        for _ in range(300):
+            agent.update()
+        with torch.no_grad():
+            moved[anchor] = (agent.actor(torch.from_numpy(s)) - before).norm(dim=-1).mean().item()
+    assert moved[0.0] > 0.05 and moved[100.0] < 0.1 * moved[0.0]
+
+
 def test_replay_buffer_is_a_ring():
     buf = ReplayBuffer(4, 1, 1)
     for k in range(3):
@@ -81,9 +117,12 @@ def test_shared_actor_learns_from_all_robots_of_a_4_robot_preset(grid_actor):
     assert len(history["episode_reward"]) == 2 and len(history["critic_loss"]) > 0
 
 
-def test_resume_gives_the_same_run_as_no_interruption(grid_actor):
+@pytest.mark.parametrize("anchor", [0.0, 0.4])
+def test_resume_gives_the_same_run_as_no_interruption(grid_actor, anchor):
+    """Also anchored: the starting actor the loss pulls towards is part of the saved run, so a run resumed into a
+    trainer built from another actor goes on exactly."""
     search = make_config("paper", max_steps=15)
-    ddpg, cfg = DDPGConfig(learning_starts=32), TrainConfig(episodes=6, snapshot_every=3, seed=1)
+    ddpg, cfg = DDPGConfig(learning_starts=32, anchor=anchor), TrainConfig(episodes=6, snapshot_every=3, seed=1)
     whole = Trainer(grid_actor(), search, ddpg, cfg)
     for _ in range(6):
         whole.run_episodes()
@@ -91,9 +130,10 @@ def test_resume_gives_the_same_run_as_no_interruption(grid_actor):
     for _ in range(3):
         first.run_episodes()
     saved = first.run_state_dict()
+    assert ("actor_start" in saved["learners"][0]) == (anchor > 0)
     torch.manual_seed(12345)  # whatever happened in between
     np.random.default_rng(9).random(5)
-    resumed = Trainer(grid_actor(), search, ddpg, cfg)
+    resumed = Trainer(grid_actor() if anchor == 0 else MCOTSK(grid_actor().config), search, ddpg, cfg)
     resumed.load_run_state_dicts([saved])
     for _ in range(3):
         resumed.run_episodes()
@@ -261,6 +301,7 @@ DDPG_FIELD_EDGES = [
     ("twin_critics", [False, True], [1, "true"]),
     ("target_noise", [0.0, 10.0], [math.nextafter(0.0, _DOWN), math.nextafter(10.0, _UP)]),
     ("target_noise_clip", [0.0, 10.0], [math.nextafter(0.0, _DOWN), math.nextafter(10.0, _UP)]),
+    ("anchor", [0.0, 1e6], [math.nextafter(0.0, _DOWN), math.nextafter(1e6, _UP), math.nan]),
 ]
 
 

@@ -23,7 +23,8 @@ def test_the_learning_study_at_toy_size_runs_every_arm_and_resumes(tmp_path, cap
     summary = json.loads((out / "summary.json").read_text())
     task = summary["tasks"]["search_lateral_v0"]
     assert set(task["rows"]) == {"teacher", *ARMS} - {"dagger + ppo (central value)"}  # a one-robot task
-    assert set(task["verdicts"]) == {"dagger + ddpg (paper)", "dagger + ddpg (horizon)", "dagger + ppo", "dagger + es"}
+    assert set(task["verdicts"]) == {"dagger + ddpg (paper)", "dagger + ddpg (horizon)", "dagger + ddpg (anchored)",
+                                     "dagger + ppo", "dagger + es"}
     for arm, curve in task["curves"].items():  # start, then the points of the budget, robot-steps rising
         steps = curve["robot_steps"]
         assert steps[0] == 0 and steps == sorted(steps) and len(steps) >= 2, arm
@@ -53,6 +54,8 @@ def test_the_learning_settings_are_checked_by_name():
         LearningConfig(budget=0)
     with pytest.raises(ValueError, match="reward"):
         LearningConfig(reward="sparse")
+    with pytest.raises(ValueError, match="ddpg_anchor"):
+        LearningConfig(ddpg_anchor=0)
 
 
 def test_with_no_early_exit_leaving_the_area_costs_every_steps_penalty():

@@ -96,3 +96,8 @@ def test_the_trainer_runs_maddpg_on_four_robots_and_resumes_exactly(sharing, gri
     resumed.load_run_state_dicts([first.run_state_dict()])
     resumed.run_episodes(), resumed.run_episodes()
     assert resumed.histories == whole.histories
+
+
+def test_maddpg_refuses_an_anchor_it_does_not_have():
+    with pytest.raises(ValueError, match=r"^ddpg.anchor = 0.4: MADDPG has no anchored actor loss"):
+        MADDPG(_actor(1), 2, 3, DDPGConfig(anchor=0.4))

@@ -20,6 +20,7 @@ OPTIONS = {  # DDPG variants of the ablations, each through the stacked update
     "paper": DDPGConfig(),
     "td3": DDPGConfig(twin_critics=True, policy_delay=2, target_noise=0.2, actor_delay=5),
     "mlp standardised": DDPGConfig(critic="mlp", hidden=16, critic_input="standardised"),
+    "anchored": DDPGConfig(anchor=0.4),
 }
 
 

@@ -11,9 +11,10 @@ on a v1 task fuzzy infotaxis (``infotaxis_world``: space-aware infotaxis teachin
 - from the DAgger clone: DDPG with the paper's settings and budget (``dagger + ddpg (paper)``: ``DDPGConfig()``,
   gamma 0.9, for ``paper_budget`` = 30,000 robot-steps, the paper's 200 episodes of at most 150 steps), DDPG
   with a horizon and budget that fit the task (``dagger + ddpg (horizon)``: the ``ddpg.*`` settings, gamma 0.99
-  and a buffer of 200,000 by default), PPO (``dagger + ppo``, ``ppo.*``) and ES (``dagger + es``, ``es.*``),
-  each ``budget`` robot-steps; on the multi-robot tasks also PPO with a centralised value network
-  (``dagger + ppo (central value)``, MAPPO's);
+  and a buffer of 200,000 by default), the same anchored to the clone (``dagger + ddpg (anchored)``: TD3+BC's
+  actor loss with ``ddpg_anchor``, ``DDPGConfig.anchor``), PPO (``dagger + ppo``, ``ppo.*``) and ES
+  (``dagger + es``, ``es.*``), each ``budget`` robot-steps; on the multi-robot tasks also PPO with a centralised
+  value network (``dagger + ppo (central value)``, MAPPO's);
 - PPO from the authors' grid initialisation (``ppo only``), the same budget;
 - the cross-entropy search over every actor parameter from the DAgger clone (``cem``, the class's ceiling probe).
 
@@ -150,6 +151,8 @@ def train_curve(actor: MCOTSK, env: SearchConfig, learner, algorithm: str, world
 def learners(cfg: LearningConfig, tree: dict) -> dict[str, tuple]:
     """Each budgeted arm: (start, learner config, algorithm, worlds)."""
     return {"dagger + ddpg (horizon)": ("dagger", tree["ddpg"], "ddpg", cfg.ddpg_worlds),
+            "dagger + ddpg (anchored)": ("dagger", replace(tree["ddpg"], anchor=cfg.ddpg_anchor), "ddpg",
+                                         cfg.ddpg_worlds),
             "dagger + ppo": ("dagger", tree["ppo"], "ppo", cfg.ppo_worlds),
             "dagger + ppo (central value)": ("dagger", replace(tree["ppo"], value_input="central"), "ppo",
                                              cfg.ppo_worlds),

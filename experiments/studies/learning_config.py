@@ -11,12 +11,12 @@ from experiments.studies.memory import MemoryConfig
 from mcofis.config import DDPGConfig, MCOTSKConfig
 from mcofis.model import MCOTSK
 from odor_marl.benchmark import SUITE, SUITE_V1
-from odor_marl.checks import check_choice, check_int, check_names, check_text, coerce_numbers
+from odor_marl.checks import check_choice, check_int, check_names, check_number, check_text, coerce_numbers
 from odor_marl.evaluation.controller import Controller
 from odor_marl.world.config import SearchConfig
 
-ARMS = ("bc", "dagger", "dagger + ddpg (paper)", "dagger + ddpg (horizon)", "dagger + ppo",
-        "dagger + ppo (central value)", "dagger + es", "ppo only", "cem")  # fmt: skip
+ARMS = ("bc", "dagger", "dagger + ddpg (paper)", "dagger + ddpg (horizon)", "dagger + ddpg (anchored)",
+        "dagger + ppo", "dagger + ppo (central value)", "dagger + es", "ppo only", "cem")  # fmt: skip
 #: The paper's world, calibrated (the teacher at the paper's ~85 %), beside the benchmark's tasks.
 PAPER_WORLD = "paper_calibrated"
 #: The learners' reward: "paper" (Eq. 14 as the task sets it: -10 for leaving the area, -1 a step) or "no early
@@ -34,9 +34,10 @@ class LearningConfig:
     """The tasks, ``seeds`` and ``arms``; each unit's sizes: teacher data, the actor's rules, every learner's
     ``budget`` of robot-steps (the paper-settings DDPG arm ``paper_budget``; ``ppo_worlds``, ``es_worlds``,
     ``ddpg_worlds`` episodes at once) on ``training_plumes`` recorded plume realisations (0: a fresh live plume
-    every episode), the curve's points, the calibration trials (the teacher's tuning,
-    DAgger's stop and the curves), the CEM's (as the memory study's) and the test trials; ``benchmark``: the
-    ``odor-marl benchmark`` folder the report compares with; ``reward``: the learners' (``REWARDS``)."""
+    every episode), the anchored DDPG arm's ``DDPGConfig.anchor`` (``ddpg_anchor``), the curve's points, the
+    calibration trials (the teacher's tuning, DAgger's stop and the curves), the CEM's (as the memory study's) and
+    the test trials; ``benchmark``: the ``odor-marl benchmark`` folder the report compares with; ``reward``: the
+    learners' (``REWARDS``)."""
 
     tasks: tuple[str, ...] = SUITE + (PAPER_WORLD,)
     seeds: int = 5
@@ -48,6 +49,7 @@ class LearningConfig:
     ppo_worlds: int = 64
     es_worlds: int = 128
     ddpg_worlds: int = 16
+    ddpg_anchor: float = 1.6  # of 0.1, 0.4 (TD3+BC's) and 1.6, the best on search_team_v0's calibration trials
     training_plumes: int = 1000
     curve_points: int = 10
     calibration_trials: int = 200
@@ -72,6 +74,7 @@ class LearningConfig:
         check_int("training_plumes", self.training_plumes, 0, 10**5)
         check_int("budget", self.budget, 1, 10**9)
         check_int("paper_budget", self.paper_budget, 1, 10**9)
+        check_number("ddpg_anchor", self.ddpg_anchor, 0.0, 1e6, low_open=True)
         check_choice("backend", self.backend, BACKENDS)
         check_choice("reward", self.reward, REWARDS)
 

@@ -24,8 +24,8 @@ from odor_marl.io import atomic_path, read_json, write_json
 from odor_marl.plotting import new_figure, save_figure
 
 #: The arms that learn from the DAgger clone (the target's candidates).
-FROM_CLONE = ("dagger + ddpg (paper)", "dagger + ddpg (horizon)", "dagger + ppo", "dagger + ppo (central value)",
-              "dagger + es")
+FROM_CLONE = ("dagger + ddpg (paper)", "dagger + ddpg (horizon)", "dagger + ddpg (anchored)", "dagger + ppo",
+              "dagger + ppo (central value)", "dagger + es")
 TARGET = {"stable": -0.05, "cem": -0.03, "dagger": -0.02}
 #: The target's first part, "the reinforced stage improves on the clone" (the CEM check is its second).
 IMPROVES = ("beats its clone (p < 0.05)", "beats its teacher (p < 0.05)", "no seed more than 5 points below its clone")

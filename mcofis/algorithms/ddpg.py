@@ -19,12 +19,14 @@ Beyond the paper, each off by default (so the defaults are the paper's DDPG): a 
 and instability (Fujimoto et al. 2018: ``twin_critics``, the smaller of two critics' targets;
 ``policy_delay``, actor and target steps every k critic steps; ``target_noise``, smoothing noise on the
 target action), and ``critic_input="standardised"``, the critic reading the state through the actor's
-input standardisation instead of raw readings of O(1-1000).
+input standardisation instead of raw readings of O(1-1000), and ``anchor``, TD3+BC's actor loss with the
+starting actor as its anchor (``actor_objective``).
 """
 
 from __future__ import annotations
 
 import copy
+from collections.abc import Callable
 
 import numpy as np
 import torch
@@ -72,6 +74,17 @@ def critic_pass(p: dict[str, torch.Tensor], s: torch.Tensor, a: torch.Tensor, ki
     return linear(torch.relu(linear(h, "net.2")), "net.4")[..., 0]
 
 
+def actor_objective(q: torch.Tensor, pi: torch.Tensor, start: torch.Tensor | None, anchor: float,
+                    mean: Callable[[torch.Tensor], torch.Tensor]) -> torch.Tensor:  # fmt: skip
+    """The actor's loss per member, q (S, B), pi (S, B, P): Eq. 8, -mean q, when ``anchor`` is 0; else TD3+BC's
+    form (Fujimoto and Gu 2021) anchored to the starting actor's actions ``start`` (S, B, P),
+    -mean q / mean|q| + anchor * mean |pi - start|^2, mean|q| held constant. ``mean``: (S, B) -> (S,)."""
+    if anchor == 0:
+        return -mean(q)
+    scale = mean(q.abs()).detach().clamp_min(1e-8)
+    return -mean(q) / scale + anchor * mean(((pi - start) ** 2).sum(-1))
+
+
 def td_target(r: torch.Tensor, q_next: torch.Tensor, terminated: torch.Tensor, gamma: float) -> torch.Tensor:
     """The target of Eq. 7: r + gamma q_targ(s', a'), without the bootstrap for terminal transitions."""
     return r + gamma * (1.0 - terminated) * q_next
@@ -99,6 +112,9 @@ class DDPG(Resumable):
         self.critics = nn.ModuleList(Critic(m, p, config.critic, config.hidden)
                                      for _ in range(2 if config.twin_critics else 1))  # fmt: skip
         self.actor_targ = copy.deepcopy(actor).eval()
+        if config.anchor > 0:  # the starting actor, frozen: what the anchored actor loss pulls towards
+            self.actor_start = copy.deepcopy(actor).eval().requires_grad_(False)
+            self._NETS = DDPG._NETS + ("actor_start",)
         self.critics_targ = copy.deepcopy(self.critics)
         self.actor_opt = torch.optim.AdamW(actor.parameter_groups(), lr=config.actor_lr)
         self.critic_opt = torch.optim.Adam(self.critics.parameters(), lr=config.critic_lr)
@@ -192,8 +208,10 @@ class StackedDDPG:
         self.critics = FlatNet([m.critics for m in ms])
         self.actor_targ = FlatNet([m.actor_targ for m in ms])
         self.critics_targ = FlatNet([m.critics_targ for m in ms])
-        for net in (self.actor_targ, self.critics_targ):
-            net.flat.requires_grad_(False)
+        self.actor_start = FlatNet([m.actor_start for m in ms]) if self.config.anchor > 0 else None
+        for net in (self.actor_targ, self.critics_targ, self.actor_start):
+            if net is not None:
+                net.flat.requires_grad_(False)
         self.actor.flat.requires_grad_(True)
         self.critics.flat.requires_grad_(True)
         self.actor_opt = MaskedAdam(self.actor, [m.actor for m in ms], [m.actor_opt for m in ms])
@@ -309,7 +327,10 @@ class StackedDDPG:
             drop_u = torch.stack([torch.rand((c.batch_size, n_rules), generator=g) if p else torch.ones(c.batch_size,
                                   n_rules) for g, p in zip(self.generators, policy, strict=True)])  # fmt: skip
             critic = self.critics.params("0.")  # after its step
-            actor_loss = -self._mean(self._q([critic], s, self._pi(self.actor.params(), s, drop_u))[0])
+            pi = self._pi(self.actor.params(), s, drop_u)
+            with torch.no_grad():
+                start = None if self.actor_start is None else self._pi(self.actor_start.params(), s)
+            actor_loss = actor_objective(self._q([critic], s, pi)[0], pi, start, c.anchor, self._mean)
             (grad,) = torch.autograd.grad(actor_loss[torch.from_numpy(policy)].sum(), self.actor.flat)
             self.actor_opt.step(grad, policy)
         self._soft_update(self.critics_targ, self.critics, ready)

@@ -84,6 +84,8 @@ class MADDPG(Resumable):
     def __init__(self, actor: MCOTSK, n_robots: int, state_size: int, config: DDPGConfig | None = None,
                  seed: int = 0, shared: bool = True) -> None:  # fmt: skip
         self.config = config = config or DDPGConfig()
+        if config.anchor > 0:
+            raise ValueError(f"ddpg.anchor = {config.anchor}: MADDPG has no anchored actor loss; use 0 (or ddpg)")
         torch.manual_seed(seed)
         self.n, self.shared = n_robots, shared
         self._actors = nn.ModuleList(copy.deepcopy(actor).eval() for _ in range(1 if shared else n_robots))
