@@ -23,6 +23,11 @@ Several robots (``cooperative``): one belief per world, updated with every runni
 each robot then picks its own move on that belief; found sources are known to the belief and their plumes
 discounted, w -> 1 - (1 - w)(1 - w_found) (``Belief``).
 
+K sources (``n_sources`` > 1; ours): the belief is ``Belief``'s K-source one, P the distribution of each source not
+yet found, and a move is scored on it as above with the hit chance of K' unfound sources: w -> 1 - (1 - w) f
+(1 - W)^(K' - 1), W = sum P w at the move (f the found sources' chance of no hit). With K = 1 this is the
+one-source infotaxis, bit for bit.
+
 ``direct`` action model. Needs ``Sensed.position`` and ``Sensed.running``.
 """
 
@@ -54,15 +59,16 @@ def entropy(p: np.ndarray, axes: tuple[int, ...]) -> np.ndarray:
 
 class Infotaxis:
     """``likelihood``: the task's ``DetectionMap``; ``area``: (x_min, x_max, y_min, y_max) of the arena; ``region``:
-    where the task draws its source (``SearchConfig.source_region``), the prior's support (None: the arena)."""
+    where the task draws its source (``SearchConfig.source_region``), the prior's support (None: the arena);
+    ``n_sources``: the number of sources in the world (the K-source belief when > 1)."""
 
     action_model = "direct"
 
     def __init__(self, likelihood: DetectionMap, area: tuple[float, float, float, float], threshold: float,
                  success_radius: float = 2.0, cell: float | None = None, n_moves: int = 8, stay: bool = False,
                  step: float = 1.0, cooperative: bool = True, space_aware: bool = False,
-                 region: tuple[float, float, float, float] | None = None) -> None:  # fmt: skip
-        self.state = Belief(likelihood, area, threshold, success_radius, cell, cooperative, region)
+                 region: tuple[float, float, float, float] | None = None, n_sources: int = 1) -> None:  # fmt: skip
+        self.state = Belief(likelihood, area, threshold, success_radius, cell, cooperative, region, n_sources)
         self.map, self.threshold, self.table = likelihood, self.state.threshold, self.state.table
         self.log_w, self.log_m = np.log(self.table), np.log1p(-self.table)
         self.cell, self.xs, self.ys = self.state.cell, self.state.xs, self.state.ys
@@ -94,6 +100,9 @@ class Infotaxis:
         b, g, ng, m = cand.shape[:4]
         flat = np.ascontiguousarray(cand.reshape(b, g, ng * m, 2))
         miss = self.state.found_factor(flat)
+        if self.state.n_sources > 1:  # nor a hit from the other unfound sources
+            others = self.state.hit_chance(self.belief, self.state.window(flat))
+            miss = miss * (1 - others) ** (self.state.unfound()[..., None] - 1)
         if compiled.USE_NUMBA:
             score = np.zeros(flat.shape[:3])
             running = np.repeat(self.state.group(sensed.running), m, axis=2)  # finished robots' moves are not scored

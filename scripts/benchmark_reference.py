@@ -2,6 +2,7 @@
 ``odor-marl benchmark`` run.
 
     python scripts/benchmark_reference.py results/benchmark      # -> odor_marl/data/benchmark/reference_v0.json
+    python scripts/benchmark_reference.py results/benchmark_k2 --update   # only the run's tasks replaced
 
 Per task: the test trials, the blind ceiling and the best odour-using baseline (each chosen on the calibration
 trials, with its test success, and its test outcomes where the benchmark keeps them: a masked baseline's are
@@ -28,11 +29,14 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("benchmark", help="an odor-marl benchmark folder (its benchmark.json)")
     parser.add_argument("--out", default=str(REFERENCE))
+    parser.add_argument("--update", action="store_true", help="keep the other tasks' rows of the file at --out")
     args = parser.parse_args()
     result = read_json(Path(args.benchmark) / "benchmark.json", 1 << 28)
     if not isinstance(result, dict) or "tasks" not in result:
         raise SystemExit(f"{args.benchmark}/benchmark.json is not an odor-marl benchmark result")
     tasks = {}
+    if args.update and Path(args.out).exists():
+        tasks = dict(read_json(args.out, 1 << 28)["tasks"])
     for name, unit in result["tasks"].items():
         policies = {p: {"success": r["success"], "outcomes": "".join(str(int(o)) for o in r["outcomes"])}
                     for p, r in unit["policies"].items()}  # fmt: skip
@@ -41,7 +45,7 @@ def main() -> None:
                        result["config"]["calibration_trials"], "blind_ceiling": _row(unit["blind_ceiling"], policies),
                        "best_baseline": _row(unit["best_odour"], policies), "policies": policies}  # fmt: skip
     write_json(args.out, {"format": "odor_marl.benchmark_reference", "version": 1, "tasks": tasks})
-    print(f"wrote {args.out} ({len(tasks)} tasks)")
+    print(f"wrote {args.out} ({len(tasks)} tasks; {len(result['tasks'])} from {args.benchmark})")
 
 
 if __name__ == "__main__":

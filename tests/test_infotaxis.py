@@ -77,11 +77,12 @@ def test_expected_entropy_of_each_move_by_hand_and_the_chosen_move():
 
 
 def test_compiled_scores_equal_their_numpy_statement():
-    """Random beliefs, two robots sharing one belief, a found source; both objectives."""
+    """Random beliefs, two robots sharing one belief, a found source; both objectives; one and three sources."""
     rng = np.random.default_rng(0)
     detection = DetectionMap(rng.uniform(0.0, 0.9, (1, 21, 11)), (0.5,), 1.0, -10.0, -5.0, 1)
-    for space_aware in (False, True):
-        info = Infotaxis(detection, (0.0, 10.0, 0.0, 6.0), 0.5, success_radius=1.5, space_aware=space_aware)
+    for space_aware, n_sources in ((False, 1), (True, 1), (False, 3), (True, 3)):
+        info = Infotaxis(detection, (0.0, 10.0, 0.0, 6.0), 0.5, success_radius=1.5, space_aware=space_aware,
+                         n_sources=n_sources)  # fmt: skip
         info.reset(3, 2)
         info.state.p = rng.dirichlet(np.ones(60), (3, 1)).reshape(3, 1, 10, 6)
         info.belief[1, 0, :3] = 0.0  # some impossible cells
@@ -173,7 +174,8 @@ def test_a_stopped_robots_readings_leave_the_cooperative_belief_unchanged():
 
 def test_infotaxis_through_the_worlds_belief_moves_as_before_on_every_v0_task():
     """The belief moved from infotaxis into ``odor_marl.world.belief``: plain and space-aware infotaxis give, bit
-    for bit, the trials they gave before (digests recorded with the old code)."""
+    for bit, the trials they gave before (digests recorded with the old code; on the two-source task the
+    one-source belief, ``n_sources=1``, which they had then)."""
     import hashlib
     import json
     from pathlib import Path
@@ -186,9 +188,23 @@ def test_infotaxis_through_the_worlds_belief_moves_as_before_on_every_v0_task():
         name, variant = key.split(", ")
         config = make_config(task(name).test)
         detection = stored_detection_map(config)
-        policy = infotaxis_for(config, detection, detection.thresholds[1], variant == "space-aware")
+        policy = infotaxis_for(config, detection, detection.thresholds[1], variant == "space-aware", n_sources=1)
         trials = run_trials(policy, config, 6, 0, record=True)
         h = hashlib.sha256()
         for field in ("status", "steps", "path", "found_step"):
             h.update(np.ascontiguousarray(getattr(trials, field)).tobytes())
         assert h.hexdigest() == digest, key
+
+
+def test_the_k_source_belief_finds_both_sources_where_one_source_infotaxis_fails():
+    """On ``search_two_sources_v0``'s first 20 calibration trials (threshold 0.1): a belief over one source, taking
+    hits from both plumes as evidence about a single source, finds both in at most half of them; the two-source
+    belief (each unfound source independent, a found one explained away) in at least 17 (measured: 7 and 19)."""
+    from experiments.studies.benchmark import infotaxis_for
+    from odor_marl.seeds import BENCHMARK_FIRST
+
+    config = make_config("search_two_sources_v0_test")
+    detection = stored_detection_map(config)
+    wins = {k: run_trials(infotaxis_for(config, detection, 0.1, False, n_sources=k), config, 20,
+                          BENCHMARK_FIRST).success.sum() for k in (1, 2)}  # fmt: skip
+    assert wins[1] <= 10 and wins[2] >= 17, wins

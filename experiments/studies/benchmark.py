@@ -125,11 +125,15 @@ class BenchmarkConfig:
         check_choice("backend", self.backend, BACKENDS)
 
 
-def infotaxis_for(config: SearchConfig, detection: DetectionMap, threshold: float, space_aware: bool) -> Infotaxis:
-    """Infotaxis in ``config``'s arena (cooperative when several robots share the world)."""
+def infotaxis_for(config: SearchConfig, detection: DetectionMap, threshold: float, space_aware: bool,
+                  n_sources: int | None = None) -> Infotaxis:  # fmt: skip
+    """Infotaxis in ``config``'s arena (cooperative when several robots share the world), its belief over
+    ``n_sources`` sources (None: the world's number; 1 is the one-source infotaxis of the benchmark before
+    2026-12-25)."""
     p = config.plume
     return Infotaxis(detection, (p.x_min, p.x_max, p.y_min, p.y_max), threshold, config.success_radius,
-                     space_aware=space_aware, region=config.source_region)  # fmt: skip
+                     space_aware=space_aware, region=config.source_region,
+                     n_sources=p.n_sources if n_sources is None else n_sources)  # fmt: skip
 
 
 def calibrate(config: SearchConfig, cfg: BenchmarkConfig, detection: DetectionMap) -> dict:
@@ -230,6 +234,7 @@ def run_task(out: str, cfg: BenchmarkConfig, name: str) -> dict:
     detection = stored_detection_map(config)
     settings = json.loads(json.dumps({"benchmark": {**asdict(cfg), "tasks": None, "backend": None, "address": None},
                                       "task": name, "test_env": config.to_dict(), "detection": detection.world,
+                                      "infotaxis_sources": config.plume.n_sources,
                                       "teacher": FuzzyLevyTaxis().to_dict()}))  # fmt: skip
     return cached_unit(folder, settings, lambda: evaluate_task(spec, config, cfg, detection, folder / f"{name}.png"),
                        lambda unit: valid_unit(unit, name, cfg.test_trials))

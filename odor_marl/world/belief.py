@@ -12,6 +12,16 @@ only there, at the arena's edge or at the step limit): that source is known, its
 own plume no longer counts as evidence for the others, w -> 1 - (1 - w)(1 - w_found). A stopped robot's
 readings are not used.
 
+K sources (``n_sources`` > 1; ours, an assumed-density filter in the manner of Minka 2001): the K' sources not yet
+found are taken as independent, each distributed as P, and a hit at r happens with chance
+1 - f(r) prod_k (1 - w(r - s_k)) (f: the found sources' chance of no hit there). A miss multiplies the joint
+belief by prod_k (1 - w(r - s_k)), so P <- P (1 - w) stays exact; after a hit P becomes the exact marginal of one
+source, P(s) (1 - f (1 - w(r - s)) (1 - W)^(K' - 1)) with W = sum P w the chance of a hit from another source,
+projected back to independent sources. A robot reaching a source that was not yet found stops, and the belief
+then explains the past again: P is recomputed from the episode's readings with the new found set and K'
+(each hit with the W it had then), so that the found source's plume no longer pulls the search towards it. With
+K = 1 every step is the one-source update above, bit for bit.
+
 ``features`` summarises the belief for each robot in its own frame (``BELIEF_FEATURES``): the entropy (bits), the
 posterior mean's offset along and left of the heading (m), the spread (m), the belief mass ahead, left, behind
 and right (quarter planes around the heading, a cell on a boundary shared equally), and the chance of a hit where
@@ -35,11 +45,15 @@ class Belief:
     """``likelihood``: the task's ``DetectionMap``; ``area``: (x_min, x_max, y_min, y_max) of the arena (m);
     ``cell``: the grid's cell (m; the map's by default); ``region``: (x_lo, x_hi, y_lo, y_hi) m where the source is
     drawn (the prior is uniform over the cells that meet it; None: over the arena). State after ``reset``: ``p``
-    (B, G, nx, ny), the found sources ``found`` (B, G, N_g) and where ``found_at`` (B, G, N_g, 2)."""
+    (B, G, nx, ny), the found sources ``found`` (B, G, N_g) and where ``found_at`` (B, G, N_g, 2). ``n_sources``:
+    the number K of sources in the world (the module docstring's K-source belief when K > 1)."""
 
     def __init__(self, likelihood: DetectionMap, area: tuple[float, float, float, float], threshold: float,
                  success_radius: float = 2.0, cell: float | None = None, cooperative: bool = True,
-                 region: tuple[float, float, float, float] | None = None) -> None:  # fmt: skip
+                 region: tuple[float, float, float, float] | None = None, n_sources: int = 1) -> None:  # fmt: skip
+        if isinstance(n_sources, bool) or not isinstance(n_sources, int | np.integer) or n_sources < 1:
+            raise ValueError(f"n_sources = {n_sources!r} must be an integer >= 1")
+        self.n_sources = int(n_sources)
         self.map, self.threshold = likelihood, float(threshold)
         self.table = likelihood.table(self.threshold)  # in [EPS, 1 - EPS]: both logarithms finite
         self.cell = likelihood.cell if cell is None else float(cell)
@@ -64,6 +78,10 @@ class Belief:
         members = n_robots if self.cooperative else 1
         self.found_at = np.zeros((batch_size, groups, members, 2))  # where each robot of a group found a source
         self.found = np.zeros((batch_size, groups, members), dtype=bool)
+        # K > 1: each step's (position, running, hit, W) per group member (B, G, Ng, ...), and each world's first
+        # step of its episode, from which the belief is recomputed when a source is found
+        self.history: list[tuple[np.ndarray, ...]] = []
+        self.start = np.zeros(batch_size, dtype=np.int64)
 
     def group(self, values: np.ndarray) -> np.ndarray:
         """(B, N, ...) per robot -> (B, G, N_g, ...) per group (G = 1, or N groups of one)."""
@@ -87,6 +105,9 @@ class Belief:
         """Worlds ``worlds`` (indices) back to the prior with nothing found; the others go on."""
         self.p[worlds] = self.prior
         self.found[worlds], self.found_at[worlds] = False, 0.0
+        self.start[worlds] = len(self.history)
+        done = int(self.start.min())  # steps no world's episode reaches back to
+        self.history, self.start = self.history[done:], self.start - done
 
     def found_factor(self, pos: np.ndarray, found: np.ndarray | None = None,
                      found_at: np.ndarray | None = None) -> np.ndarray:  # fmt: skip
@@ -100,6 +121,23 @@ class Belief:
         w = np.where(found[:, :, None], self.map.at(off[..., 0], off[..., 1], self.threshold), 0.0)
         return np.prod(1 - w, axis=-1)
 
+    def unfound(self, found: np.ndarray | None = None, found_at: np.ndarray | None = None) -> np.ndarray:
+        """(B, G) int: K', the sources a group has not found, at least 1 (robots that stop within two success
+        radii of one that found a source before them, or in the same step, found the same source)."""
+        found = self.found if found is None else found
+        found_at = self.found_at if found_at is None else found_at
+        gap = found_at[..., :, None, :] - found_at[..., None, :, :]  # (B, G, Ng, Ng, 2)
+        close = (gap**2).sum(-1) <= (2 * self.radius) ** 2
+        earlier = np.tri(found.shape[-1], k=-1, dtype=bool)  # j < i
+        repeat = (close & earlier & found[..., None, :]).any(-1)
+        return np.maximum(self.n_sources - (found & ~repeat).sum(-1), 1)
+
+    @staticmethod
+    def hit_chance(p: np.ndarray, window: np.ndarray) -> np.ndarray:
+        """(B, G, K) W = sum P w: the chance of a hit from one unfound source distributed as ``p`` (B, G, nx, ny),
+        at the K positions whose ``window`` (B, G, K, nx, ny) is given."""
+        return np.einsum("bgxy,bgkxy->bgk", p, window)
+
     def update(self, position: np.ndarray, running: np.ndarray, hit: np.ndarray,
                worlds: np.ndarray | None = None) -> None:  # fmt: skip
         """Bayes' rule with every running robot's reading at its position (``position`` (B, N, 2) m, ``running``
@@ -109,7 +147,11 @@ class Belief:
         pos, running, hit = self.group(position[rows]), self.group(running[rows]), self.group(hit[rows])
         found, found_at = self.found[rows], self.found_at[rows]  # (B', G, Ng), (B', G, Ng, 2)
         miss = self.found_factor(pos, found, found_at)
-        w = 1 - (1 - self.window(pos)) * miss[..., None, None]  # (B', G, Ng, nx, ny)
+        window, p = self.window(pos), self.p[rows]
+        if self.n_sources > 1:
+            left, w_then = self.unfound(found, found_at), self.hit_chance(p, window)
+            miss = miss * (1 - w_then) ** (left[..., None] - 1)  # nor from the other unfound sources
+        w = 1 - (1 - window) * miss[..., None, None]  # (B', G, Ng, nx, ny)
         like = np.where(hit[..., None, None], w, 1 - w)
         like = np.where(running[..., None, None], like, 1.0)
         inside = ((pos[..., 0] >= self.x_min) & (pos[..., 0] <= self.x_max) & (pos[..., 1] >= self.y_min)
@@ -120,11 +162,47 @@ class Belief:
         # No source left within reach of a running robot (it would have stopped), nor at a found one
         # (each source is found once).
         checked = (self.disc(pos) & (running | found)[..., None, None]).any(axis=2)
-        p = self.p[rows]
         post = np.where(checked, 0.0, p * like.prod(axis=2))
         total = post.sum(axis=(2, 3), keepdims=True)
         p = np.where(total > 0, post / np.where(total > 0, total, 1.0), p)
+        if self.n_sources > 1:
+            self._remember(rows, pos, running, hit, w_then)
+            fresh = (self.unfound(found, found_at) < left).any(axis=1)  # worlds where a group found a source
+            if fresh.any():
+                worlds = np.arange(self.p.shape[0])[rows][fresh]
+                p[fresh] = self._explain(worlds, found[fresh], found_at[fresh], p[fresh])
         self.p[rows], self.found[rows], self.found_at[rows] = p, found, found_at
+
+    def _remember(self, rows, pos: np.ndarray, running: np.ndarray, hit: np.ndarray, w: np.ndarray) -> None:
+        """Keep this step's readings (of the worlds ``rows``; the others' as not running) for ``_explain``."""
+        b = self.p.shape[0]
+        step = (np.zeros((b, *pos.shape[1:])), np.zeros((b, *running.shape[1:]), bool),
+                np.zeros((b, *hit.shape[1:]), bool), np.zeros((b, *w.shape[1:])))  # fmt: skip
+        for full, part in zip(step, (pos, running, hit, w), strict=True):
+            full[rows] = part
+        self.history.append(step)
+
+    def _explain(self, worlds: np.ndarray, found: np.ndarray, found_at: np.ndarray, p: np.ndarray) -> np.ndarray:
+        """(B', G, nx, ny) the belief of ``worlds`` recomputed from their episodes' readings, with the found
+        sources ``found``, ``found_at`` known throughout and the unfound count they leave; each hit keeps the
+        other sources' hit chance W it had then. ``p``: kept where nothing is left."""
+        left = self.unfound(found, found_at)
+        log_like = np.zeros(p.shape)
+        checked = (self.disc(found_at) & found[..., None, None]).any(axis=2)
+        for t, (pos, running, hit, w) in enumerate(self.history):
+            live = running[worlds] & (t >= self.start[worlds])[:, None, None]
+            if not live.any():
+                continue
+            at, window = pos[worlds], self.window(pos[worlds])
+            miss = self.found_factor(at, found, found_at) * (1 - w[worlds]) ** (left[..., None] - 1)
+            like = np.where(hit[worlds][..., None, None], 1 - (1 - window) * miss[..., None, None], 1 - window)
+            log_like += np.where(live[..., None, None], np.log(like), 0.0).sum(axis=2)
+            checked |= (self.disc(at) & live[..., None, None]).any(axis=2)
+        keep = ~checked & (self.prior > 0)
+        top = np.where(keep, log_like, -np.inf).max(axis=(2, 3), keepdims=True)
+        post = np.where(keep, self.prior * np.exp(log_like - np.where(np.isfinite(top), top, 0.0)), 0.0)
+        total = post.sum(axis=(2, 3), keepdims=True)
+        return np.where(total > 0, post / np.where(total > 0, total, 1.0), p)
 
     def span(self) -> float:
         """The arena's diagonal (m): the bound of every offset and spread ``features`` gives."""
@@ -151,8 +229,12 @@ class Belief:
         mass = np.stack([(mine * _quarter(x, np.abs(y))).sum(axis=(2, 3)) for x, y in ((u, v), (v, u), (-u, v),
                                                                                       (-v, u))], -1)  # fmt: skip
         pos = self.group(position)
-        w = 1 - (1 - self.window(pos)) * self.found_factor(pos)[..., None, None]  # (B, G, Ng, nx, ny)
-        p_hit = (self.p[:, :, None] * w).sum(axis=(3, 4))  # (B, G, Ng)
+        if self.n_sources == 1:
+            w = 1 - (1 - self.window(pos)) * self.found_factor(pos)[..., None, None]  # (B, G, Ng, nx, ny)
+            p_hit = (self.p[:, :, None] * w).sum(axis=(3, 4))  # (B, G, Ng)
+        else:  # 1 - f (1 - W)^K'
+            none = (1 - self.hit_chance(self.p, self.window(pos))) ** self.unfound()[..., None]
+            p_hit = 1 - self.found_factor(pos) * none
         p_hit = p_hit.reshape(b, n) if self.cooperative else p_hit[:, :, 0]
         out = np.concatenate([bits[..., None], along[..., None], left[..., None], spread[..., None], mass,
                               p_hit[..., None]], -1)  # fmt: skip
@@ -213,11 +295,12 @@ def _quarter(x: np.ndarray, y: np.ndarray) -> np.ndarray:
 
 def world_belief(config: SearchConfig) -> Belief:
     """The belief the "belief" observation keeps in ``config``'s world: its stored detection map, a hit above
-    ``belief_threshold``, one per team (``belief_team``) or per robot (``SearchCore`` resets and updates it)."""
+    ``belief_threshold``, one per team (``belief_team``) or per robot, over the world's number of sources
+    (``SearchCore`` resets and updates it)."""
     detection = stored_detection_map(config)
     if config.belief_threshold not in detection.thresholds:
         raise ValueError(f"belief_threshold = {config.belief_threshold!r} is not one of this world's detection map "
                          f"thresholds {list(detection.thresholds)}")  # fmt: skip
     p = config.plume
     return Belief(detection, (p.x_min, p.x_max, p.y_min, p.y_max), config.belief_threshold, config.success_radius,
-                  cooperative=config.belief_team, region=config.source_region)  # fmt: skip
+                  cooperative=config.belief_team, region=config.source_region, n_sources=p.n_sources)  # fmt: skip
