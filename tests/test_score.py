@@ -3,7 +3,9 @@ the reference rows and the command."""
 
 from __future__ import annotations
 
+import importlib.util
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -125,6 +127,22 @@ def test_the_reference_rows_are_set_beside_a_policy_on_their_own_trials(monkeypa
     assert 0.0 <= lateral["vs_blind_ceiling"]["p"] <= 1.0 and lateral["best_baseline"]["policy"] == "infotaxis"
     assert team["vs_blind_ceiling"]["p"] is None
     assert "blind wind" in benchmark.result_table(result)
+
+
+def test_the_reference_chart_takes_each_rate_and_interval_from_the_outcomes(monkeypatch, tmp_path):
+    """``scripts/benchmark_reference.py --figure``: success k / n and the Wilson interval of the 0/1 outcomes."""
+    path = Path(__file__).parents[1] / "scripts" / "benchmark_reference.py"
+    spec = importlib.util.spec_from_file_location("benchmark_reference", path)
+    script = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(script)
+    drawn = {}
+    monkeypatch.setattr(script, "plot_success", lambda result, out: drawn.update(result=result, out=out))
+    ref = {"tasks": {"search_lateral_v0": {"test_trials": 4, "policies": {"upwind": {"success": 0.5,
+                                                                                     "outcomes": "1010"}}}}}
+    script.figure(ref, str(tmp_path / "fig.png"))
+    row = drawn["result"]["tasks"]["search_lateral_v0"]["policies"]["upwind"]
+    assert row["success"] == 0.5 and row["success_ci"] == pytest.approx((0.15003, 0.84997), abs=1e-5)
+    assert drawn["result"]["config"] == {"ceiling_max": 0.35, "odour_min": 0.65}
 
 
 def test_the_shipped_reference_holds_every_task_of_the_benchmark():
