@@ -128,7 +128,7 @@ def markdown(summary: dict, cfg) -> str:
         for arm, v in t["verdicts"].items():
             missed = [k for k, ok in v["checks"].items() if not ok]
             lines.append(f"- {arm}: target **{'met' if v['met'] else 'missed'}**"
-                         + ("" if v["met"] else f" ({'; '.join(missed)})")
+                         + ("" if v["met"] else f" (short of: {'; '.join(missed)})")
                          + ("" if CEILING in v["checks"] else
                             " (the CEM not run: the ceiling unchecked)")
                          + ("; its training return rose while its calibration success fell (reward gamed?)"

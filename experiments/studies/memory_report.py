@@ -141,7 +141,7 @@ def markdown(summary: dict, cfg) -> str:
         for arm, v in t["verdicts"].items():
             missed = [k for k, ok in v["checks"].items() if not ok]
             lines.append(f"- Target for {arm}: **{'met' if v['met'] else 'missed'}**" +
-                         ("" if v["met"] else f" ({'; '.join(missed)})"))  # fmt: skip
+                         ("" if v["met"] else f" (short of: {'; '.join(missed)})"))  # fmt: skip
         cem, best = t["rows"]["cem"]["success"]["mean"], max(t["rows"][a]["success"]["mean"] for a in SUPERVISED_RL)
         need = None if t["blind_ceiling"] is None else max(t["blind_ceiling"] + TARGET["ceiling"],
                                                            t["infotaxis"]["success"] + TARGET["infotaxis"])  # fmt: skip
