@@ -5,7 +5,10 @@ core at B = 200 worlds (reset, then steps).
     python scripts/bench_bank.py                          # ~3 minutes on a 2-core machine
     python scripts/bench_bank.py --repeats 3 --core-steps 20 --bank results/bank_paper
 
-The episode's robot stands still (direct actions, no move), so every episode runs all 60 steps; the
+The episode's robot stands still (direct actions, no move), so every episode runs all 60 steps; each case's env
+is built once, as a user's env lives across episodes. A bank checks each realisation whole the first time a world
+replays it (finite states, bounds, its digest), so the bank's episode is timed twice on the same seed: its first
+replay (the check included) and then once checked, which is every later replay of a training run. The
 analytic ``gaussian`` plume gives the env's own cost for reference. The bank (``--realisations`` of the
 ``paper`` plume, 60 steps each) is written first into ``--bank``, or a temporary folder removed at the
 end, unless that folder already holds one. Medians over the repeats, one run on one machine (the load
@@ -34,12 +37,17 @@ from odor_marl.plume import write_bank
 PRESET = "paper"
 
 
-def episode_s(model: str, seed: int, compiled_step: bool = True) -> float:
-    """Seconds of one full episode (reset included) of the ParallelEnv on plume ``model``; ``compiled_step``
-    False: the core steps through its numpy statement (the plume stays compiled)."""
+def make_env(model: str, compiled_step: bool = True):
+    """The ParallelEnv on plume ``model`` (direct actions); ``compiled_step`` False: the core steps through its numpy
+    statement (the plume stays compiled)."""
     env = parallel_env(PRESET, model=model, action_model="direct")
     if not compiled_step:
         env.core._step_compiled = env.core._step_numpy
+    return env
+
+
+def episode_s(env, seed: int) -> float:
+    """Seconds of one full episode of ``env``, its reset included; the robot stands still (all 60 steps)."""
     still = np.array([0.0, -1.0])  # the direct model's no-move action
     start = time.perf_counter()
     env.reset(seed=seed)
@@ -84,12 +92,15 @@ def main(argv: list[str] | None = None) -> dict:
     size = sum(f.stat().st_size for f in folder.iterdir())
     realisations = int(np.load(folder / "n_live.npy", mmap_mode="r").shape[0])
     bank = f"bank:{folder}"
-    plumes = (("filament", "live"), (bank, "bank"), ("gaussian", "gaussian"))
+    plumes = (("filament", "live"), (bank, "bank, first replay"), (bank, "bank"), ("gaussian", "gaussian"))
+    envs = {key: {"": make_env(model), ", numpy step": make_env(model, compiled_step=False)}
+            for model, key in plumes if key != "bank"}  # fmt: skip
+    envs["bank"] = envs["bank, first replay"]  # the same envs: their realisations checked by the first replay
     times: dict[str, list[float]] = {f"{k}{s}": [] for _, k in plumes for s in ("", ", numpy step")}
     for rep in range(args.repeats):  # interleaved, so a change of load hits every case alike
-        for model, key in plumes:
-            times[key].append(episode_s(model, rep))
-            times[f"{key}, numpy step"].append(episode_s(model, rep, compiled_step=False))
+        for _, key in plumes:  # the bank's episode seed rep replays realisation rep, checked whole the first time
+            for step, env in envs[key].items():
+                times[f"{key}{step}"].append(episode_s(env, rep))
     core: dict[str, list[tuple[float, float]]] = {"live": [], "bank": []}
     for _ in range(args.core_repeats):
         for model, key in (("filament", "live"), (bank, "bank")):
@@ -101,9 +112,11 @@ def main(argv: list[str] | None = None) -> dict:
     step = {k: statistics.median(s for _, s in v) for k, v in core.items()}
     print("| ParallelEnv episode, 60 steps, reset incl. | compiled step | numpy step | numpy / compiled |")
     print("|---|---|---|---|")
+    labels = {"live": "live plume", "bank, first replay": "plume bank, a realisation's first replay",
+              "bank": "plume bank, replayed", "gaussian": "analytic gaussian plume"}  # fmt: skip
     for _, key in plumes:
         slow = med[f"{key}, numpy step"]
-        print(f"| {key} plume | {med[key]:.4g} s | {slow:.4g} s | {slow / med[key]:.1f}x |")
+        print(f"| {labels[key]} | {med[key]:.4g} s | {slow:.4g} s | {slow / med[key]:.1f}x |")
     print()
     rows = [
         ("ParallelEnv episode, 60 steps, reset incl.", med["live"], med["bank"], "s"),

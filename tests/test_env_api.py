@@ -135,6 +135,18 @@ def test_out_of_range_actions_are_clipped():
         assert _same(ra, rb)
 
 
+def test_actions_as_lists_float32_or_integers_step_as_float64_arrays():
+    """The stacked fast path converts as the per-robot one did: exact values give the same episode."""
+    a, b = parallel_env("multi_4x2"), parallel_env("multi_4x2")
+    a.reset(seed=3), b.reset(seed=3)
+    forms = (lambda v: v.tolist(), lambda v: v.astype(np.float32), lambda v: v, lambda v: v.astype(int))
+    for t in range(5):
+        values = [np.array([0.5, -0.25, 0.0]) * (-1) ** (t + i) for i in range(3)] + [np.array([1.0, -1.0, 0.0])]
+        out_a = a.step(dict(zip(a.agents, values, strict=True)))
+        out_b = b.step({x: form(v) for x, form, v in zip(b.agents, forms, values, strict=True)})
+        assert all(np.array_equal(out_a[0][x], out_b[0][x]) for x in out_a[0]) and out_a[1] == out_b[1]
+
+
 def test_bad_actions_name_the_problem():
     env = parallel_env("multi_4x2")
     env.reset(seed=0)

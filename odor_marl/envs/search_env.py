@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Any
 
@@ -117,26 +118,17 @@ class OdorSearchEnv(ParallelEnv, EzPickle):
             raise RuntimeError("the episode is over: call reset() first")
         if not isinstance(actions, dict):
             raise ValueError(f"actions must be a dict {{agent: action}}, got {type(actions).__name__}")
-        unknown = set(actions) - set(self.possible_agents)
-        if unknown:
-            raise ValueError(f"actions for unknown agents {sorted(unknown)}; agents are {self.possible_agents}")
-        running = self.core.active[0]
+        if not self._index.keys() >= actions.keys():
+            unknown = sorted(set(actions) - set(self.possible_agents))
+            raise ValueError(f"actions for unknown agents {unknown}; agents are {self.possible_agents}")
+        running = self.core.active[0].tolist()
         missing = [a for a in self.agents if a not in actions and running[self._index[a]]]
         if missing:
             raise ValueError(f"missing actions for running agents {missing}")
-        size = self.config.action_size
-        full = np.zeros((1, self.config.n_robots, size))
-        for agent, action in actions.items():
-            if not running[self._index[agent]]:
-                continue  # a finished robot's action is ignored
-            if np.iscomplexobj(action):
-                raise ValueError(f"action of {agent} must be real numbers, got complex {action}")
-            a = np.asarray(action, dtype=float)
-            if a.shape != (size,):
-                raise ValueError(f"action of {agent} must have shape ({size},), got {a.shape}")
-            if not np.isfinite(a).all():
-                raise ValueError(f"action of {agent} is not finite: {a}")
-            full[0, self._index[agent]] = a
+        full = np.zeros((1, self.config.n_robots, self.config.action_size))
+        acting = {a: action for a, action in actions.items() if running[self._index[a]]}  # others are ignored
+        if acting:
+            full[0, [self._index[a] for a in acting]] = self._checked_actions(acting)
         obs, reward, terminated, truncated = self.core.step(full)
         obs, reward, terminated, truncated = obs[0], reward[0], terminated[0], truncated[0]
         self.trajectory.append(self.core.pos[0].copy())
@@ -149,16 +141,37 @@ class OdorSearchEnv(ParallelEnv, EzPickle):
             truncated = truncated | terminated
         out_obs, out_rew, out_term, out_trunc = {}, {}, {}, {}
         out_info = self._infos(self.agents)
+        reward, terminated, truncated = reward.tolist(), terminated.tolist(), truncated.tolist()
         for agent in self.agents:
             i = self._index[agent]
             out_obs[agent] = obs[i]
-            out_rew[agent] = float(reward[i])
-            out_term[agent] = bool(terminated[i])
-            out_trunc[agent] = bool(truncated[i])
+            out_rew[agent] = reward[i]
+            out_term[agent] = terminated[i]
+            out_trunc[agent] = truncated[i]
         self.agents = [a for a in self.agents if not (out_term[a] or out_trunc[a])]
         if self.render_mode == "human":
             self.render()
         return out_obs, out_rew, out_term, out_trunc, out_info
+
+    def _checked_actions(self, acting: dict[str, Any]) -> np.ndarray:
+        """(n, A) floats of the running robots' actions ``acting``; anything but real, finite arrays of shape (A,)
+        is refused naming its robot (the per-robot checks run only when the stacked one fails)."""
+        size = self.config.action_size
+        try:
+            stacked = np.asarray(list(acting.values()))
+        except ValueError:  # shapes that do not stack
+            stacked = np.empty(0, dtype=object)
+        if stacked.dtype.kind in "biuf" and stacked.shape == (len(acting), size) and np.isfinite(stacked).all():
+            return stacked
+        for agent, action in acting.items():
+            if np.iscomplexobj(action):
+                raise ValueError(f"action of {agent} must be real numbers, got complex {action}")
+            a = np.asarray(action, dtype=float)
+            if a.shape != (size,):
+                raise ValueError(f"action of {agent} must have shape ({size},), got {a.shape}")
+            if not np.isfinite(a).all():
+                raise ValueError(f"action of {agent} is not finite: {a}")
+        raise ValueError(f"actions must be real numbers of shape ({size},), got {acting}")
 
     def _infos(self, agents: list[str]) -> dict[str, dict[str, Any]]:
         infos = robot_infos(self.core, 0, [self._index[a] for a in agents])
@@ -193,14 +206,23 @@ class OdorSearchEnv(ParallelEnv, EzPickle):
 
 
 def robot_infos(core: SearchCore, row: int, robots: list[int]) -> list[dict[str, Any]]:
-    """The info dicts (``INFO_KEYS``, finite numbers only) of ``robots`` in world ``row`` of ``core``."""
-    straight, overhead = core.distance_overhead()
-    overhead = np.where(straight > 0, overhead, 1.0)  # 1 before the robot has moved
-    return [{"position": core.pos[row, i].astype(np.float32), "heading": float(core.heading[row, i]),
-             "path_length": float(core.path[row, i]), "steps": int(core.steps[row, i]),
-             "status": int(core.status[row, i]), "found_source": int(core.found_source[row, i]),
-             "reading": float(core.reading[row, i]), "straight_line_distance": float(straight[row, i]),
-             "distance_overhead": float(overhead[row, i])} for i in robots]  # fmt: skip
+    """The info dicts (``INFO_KEYS``, finite numbers only) of ``robots`` in world ``row`` of ``core``.
+
+    The straight line and the overhead are ``SearchCore.distance_overhead``'s expressions in Python floats (the
+    same IEEE operations, so the same numbers), the overhead 1 before the robot has moved."""
+    position = core.pos[row].astype(np.float32)
+    xy, start, heading, path, steps, status, found, reading = (
+        a.tolist() for a in (core.pos[row], core.start[row], core.heading[row], core.path[row], core.steps[row],
+                             core.status[row], core.found_source[row], core.reading[row]))  # fmt: skip
+    infos = []
+    for i in robots:
+        dx, dy = xy[i][0] - start[i][0], xy[i][1] - start[i][1]
+        straight = math.sqrt(dx * dx + dy * dy)
+        infos.append({"position": position[i], "heading": heading[i], "path_length": path[i], "steps": steps[i],
+                      "status": status[i], "found_source": found[i], "reading": reading[i],
+                      "straight_line_distance": straight,
+                      "distance_overhead": path[i] / straight if straight > 0 else 1.0})  # fmt: skip
+    return infos
 
 
 def parallel_env(config: str | Path | SearchConfig | dict = "paper", render_mode: str | None = None,

@@ -214,7 +214,7 @@ class SearchCore:
         if actions.shape != (self.batch_size, self.n_robots, cfg.action_size):
             raise ValueError(f"actions must have shape {(self.batch_size, self.n_robots, cfg.action_size)}, "
                              f"got {actions.shape}")  # fmt: skip
-        if not np.isfinite(actions[act]).all():
+        if not np.isfinite(actions).all() and not np.isfinite(actions[act]).all():  # finished robots' may be NaN
             raise ValueError("actions of running robots must be finite (NaN or inf given)")
         if compiled.USE_NUMBA:
             return self._step_compiled(actions, act)
