@@ -196,6 +196,7 @@ def test_infotaxis_through_the_worlds_belief_moves_as_before_on_every_v0_task():
         assert h.hexdigest() == digest, key
 
 
+@pytest.mark.slow
 def test_the_k_source_belief_finds_both_sources_where_one_source_infotaxis_fails():
     """On ``search_two_sources_v0``'s first 20 calibration trials (threshold 0.1): a belief over one source, taking
     hits from both plumes as evidence about a single source, finds both in at most half of them; the two-source

@@ -103,6 +103,7 @@ def test_a_run_saved_before_the_registry_resumes_as_ddpg(tmp_path, capsys):
     assert "train.algorithm: 'ddpg' -> 'maddpg'" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("algorithm", ["ppo", "es"])
 def test_the_train_command_resumes_ppo_and_es_exactly_and_writes_an_actor_evaluate_reads(algorithm, tmp_path):
     """``odor-marl train --algorithm ppo|es``: 8 episodes then a resumed 8 more give the actor of 16 in one go;
