@@ -50,6 +50,11 @@ class MCOTSKConfig:
 
 @dataclass(frozen=True)
 class SupervisedConfig:
+    """The behaviour-cloning fit (``mcofis.supervised``). ``circular`` (ours; empty, the default, is Eq. 6's plain
+    error): the outputs whose error wraps with period 2 in the [-1, 1] action units, i.e. a turn whose bounds are a
+    whole circle (the ``direct`` model at ``max_turn`` = pi), so that turns of +pi and -pi, the same move, count as
+    equal and the fit of a teacher that turns either way round is a U-turn, not their mean of no turn."""
+
     batch_size: int = 32
     lr: float = 0.01
     weight_decay: float = 0.0
@@ -57,9 +62,13 @@ class SupervisedConfig:
     patience: int = 40
     max_epochs: int = 2000
     seed: int = 0
+    circular: tuple[int, ...] = ()
 
     def __post_init__(self) -> None:
         coerce_numbers(self)
+        object.__setattr__(self, "circular", tuple(self.circular))
+        for k, index in enumerate(self.circular):
+            check_int(f"circular[{k}]", index, 0, 10**6)
         check_int("batch_size", self.batch_size, 1, 10**6)
         check_number("lr", self.lr, 0.0, 10.0, low_open=True)
         check_number("weight_decay", self.weight_decay, 0.0)

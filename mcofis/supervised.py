@@ -4,7 +4,9 @@ MSE on mini-batches of 32, lr 0.01 (AdamW, no weight decay on the membership cen
 held-out validation split, early stopping once the best validation MSE has not improved for 40 epochs,
 and the best weights kept. Targets are the teacher's actions in the env's [-1, 1] action space (the
 Tanh output of the model), so the three outputs weigh alike. One seed drives the split, the
-initialisation, the batches and DropRule.
+initialisation, the batches and DropRule. ``SupervisedConfig.circular`` (ours) wraps the error of a whole-circle
+turn output into [-1, 1): a teacher's U-turn is +pi or -pi by a rounding, and a plain MSE fits their mean, no
+turn at all.
 """
 
 from __future__ import annotations
@@ -17,6 +19,16 @@ import torch
 
 from mcofis.config import MCOTSKConfig, SupervisedConfig
 from mcofis.model import MCOTSK
+
+
+def error(output: torch.Tensor, target: torch.Tensor, circular: tuple[int, ...] = ()) -> torch.Tensor:
+    """output - target (n, P), the columns ``circular`` wrapped into [-1, 1) (period 2: a whole turn)."""
+    diff = output - target
+    if not circular:
+        return diff
+    wrap = torch.zeros(diff.shape[-1], dtype=torch.bool)
+    wrap[list(circular)] = True
+    return torch.where(wrap, torch.remainder(diff + 1, 2) - 1, diff)
 
 
 def train_supervised(
@@ -36,6 +48,8 @@ def train_supervised(
     if shape is not None and (shape.n_inputs, shape.n_outputs) != (inputs.shape[1], targets.shape[1]):
         raise ValueError(f"the model takes n_inputs = {shape.n_inputs} and gives n_outputs = {shape.n_outputs}, "
                          f"but the data has {inputs.shape[1]} inputs and {targets.shape[1]} targets")  # fmt: skip
+    if any(k >= targets.shape[1] for k in config.circular):
+        raise ValueError(f"circular names outputs {config.circular}, but there are {targets.shape[1]} targets")
     gen = torch.Generator().manual_seed(config.seed)
     torch.manual_seed(config.seed)  # DropRule's masks use the global generator
     order = torch.randperm(len(inputs), generator=gen).numpy()
@@ -55,14 +69,14 @@ def train_supervised(
         total = 0.0
         for start in range(0, len(perm), config.batch_size):
             idx = perm[start : start + config.batch_size]
-            loss = torch.mean((model(x_tr[idx]) - y_tr[idx]) ** 2)  # Eq. 6 (mean instead of sum)
+            loss = torch.mean(error(model(x_tr[idx]), y_tr[idx], config.circular) ** 2)  # Eq. 6 (mean, not sum)
             opt.zero_grad()
             loss.backward()
             opt.step()
             total += loss.item() * len(idx)
         model.eval()
         with torch.no_grad():
-            val_mse = torch.mean((model(x_va) - y_va) ** 2).item()
+            val_mse = torch.mean(error(model(x_va), y_va, config.circular) ** 2).item()
         history["train"].append(total / len(x_tr))
         history["validation"].append(val_mse)
         if val_mse < best:

@@ -56,6 +56,8 @@ def test_the_learning_settings_are_checked_by_name():
         LearningConfig(reward="sparse")
     with pytest.raises(ValueError, match="ddpg_anchor"):
         LearningConfig(ddpg_anchor=0)
+    with pytest.raises(ValueError, match="turn_loss"):
+        LearningConfig(turn_loss="huber")
 
 
 def test_with_no_early_exit_leaving_the_area_costs_every_steps_penalty():
@@ -252,6 +254,7 @@ def test_a_v1_task_is_fuzzy_infotaxis_the_teacher_space_aware_infotaxis_the_acto
     w.teacher.act(obs, Sensed.from_core(core))  # the teacher takes in the last readings as it acts
     np.testing.assert_allclose(w.teacher.belief, core.belief.p, rtol=1e-12, atol=1e-300)
     assert w.grid_actor(0).config == w.actor
+    assert w.whole_turns == (0,) and w.actor.output_names[0] == "turn" and w.train.max_turn == np.pi
 
 
 def test_a_study_being_extended_by_arms_is_judged_on_the_arms_every_seed_has(tmp_path):

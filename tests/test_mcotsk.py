@@ -9,7 +9,7 @@ import torch
 from experiments.figures import plot_memberships
 from mcofis.model import MCOTSK, MCOTSKConfig
 from mcofis.rules import format_rules, rule_table
-from mcofis.supervised import SupervisedConfig, train_supervised
+from mcofis.supervised import SupervisedConfig, error, train_supervised
 
 PLAIN = dict(drop_rule=0.0, layer_norm=False, relu=False)
 
@@ -246,3 +246,29 @@ def test_belief_response_reads_the_actor_on_hand_made_beliefs(tmp_path, capsys):
     assert main(["rules", str(tmp_path / "belief.pt"), "--task", "search_far_v1", "--threshold", "0.03"]) == 0
     out = capsys.readouterr().out
     assert "| concentrated 5 m to the left |" in out and "| split ahead-left and ahead-right |" in out
+
+
+def test_circular_error_wraps_a_whole_turn():
+    out, target = torch.tensor([[0.9, 0.9]]), torch.tensor([[-1.0, -1.0]])
+    assert torch.allclose(error(out, target), torch.tensor([[1.9, 1.9]]))
+    assert torch.allclose(error(out, target, (0,)), torch.tensor([[-0.1, 1.9]]))  # +0.9 pi is 0.1 pi from -pi
+    assert torch.allclose(error(torch.tensor([[0.25]]), torch.tensor([[-0.75]]), (0,)), torch.tensor([[-1.0]]))
+    with pytest.raises(ValueError, match="circular"):
+        train_supervised(np.zeros((4, 2), np.float32), np.zeros((4, 2), np.float32),
+                         config=SupervisedConfig(circular=(2,)))  # fmt: skip
+    with pytest.raises(ValueError, match=r"circular\[0\]"):
+        SupervisedConfig(circular=(-1,))
+
+
+def test_a_teacher_turning_either_way_round_is_fitted_as_a_u_turn():
+    """Half the labels turn +135 degrees, half -135 (a turn of +-0.75 in action units), on the same inputs:
+    the plain MSE fits their mean, no turn; the circular error fits a turn near +-pi, 45 degrees from each."""
+    x = np.random.default_rng(0).normal(size=(400, 2)).astype(np.float32)
+    y = np.where(np.arange(400)[:, None] % 2 == 0, 0.75, -0.75).astype(np.float32)
+    fits = {}
+    for circular in ((), (0,)):
+        model, _ = train_supervised(x, y, _plain(n_rules=2, n_outputs=1).config,
+                                    SupervisedConfig(patience=20, max_epochs=300, circular=circular))  # fmt: skip
+        with torch.no_grad():
+            fits[circular] = model(torch.from_numpy(x)).abs().mean().item()
+    assert fits[()] < 0.2 and fits[(0,)] > 0.9, fits

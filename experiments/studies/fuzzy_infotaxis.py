@@ -9,6 +9,7 @@ calibration-best detection threshold.
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import torch
@@ -37,7 +38,9 @@ def infotaxis_world(out: Path, name: str, cfg: LearningConfig) -> World:
     """v1 task ``name`` (its robots know their position, its source is drawn per episode) for fuzzy infotaxis: the
     teacher is space-aware infotaxis, its detection threshold chosen on the calibration trials (cached in
     ``out/NAME/teacher.json``); the actor an MCOTSK (Eqs. 1-5, no LayerNorm or ReLU) with the direct action model
-    on ``BELIEF_ACTOR``, its belief kept at the teacher's threshold, so that the two read the same belief."""
+    on ``BELIEF_ACTOR``, its belief kept at the teacher's threshold, so that the two read the same belief; its turn
+    (a whole circle at the default ``max_turn`` = pi) is fitted with the circular error unless
+    ``cfg.turn_loss = "mse"``."""
     plain = make_config(task(name).test)
     detection, n = stored_detection_map(plain), cfg.calibration_trials
     key = {"task": plain.to_dict(), "trials": n, "detection": detection.world, "numerics": numerics.record()}
@@ -60,8 +63,10 @@ def infotaxis_world(out: Path, name: str, cfg: LearningConfig) -> World:
         (start := MCOTSK(actor)).init_grid(tuple(zip(*(b.tolist() for b in feature_bounds(train)), strict=True)))
         return start
 
+    whole = (0,) if train.max_turn == math.pi else ()  # the turn spans [-pi, pi]: +-pi is one move
     return World(train, test, infotaxis_for(train, detection, threshold, True),
-                 infotaxis_for(test, detection, threshold, True), actor, cfg.teacher_trials, tuned, grid)  # fmt: skip
+                 infotaxis_for(test, detection, threshold, True), actor, cfg.teacher_trials, tuned, grid,
+                 whole)  # fmt: skip
 
 
 __all__ = ["BELIEF_ACTOR", "infotaxis_world"]

@@ -196,7 +196,7 @@ def run_unit(out: str, sections: tuple[tuple[str, object], ...], name: str, seed
         score = Scorer(test, cfg.calibration_trials, BENCHMARK_FIRST)  # the trials the teacher was tuned on
         teacher_score = score(w.test_teacher)
         pairs = collect_pairs(teacher, train_env, w.teacher_trials, seed * w.teacher_trials)
-        supervised = SupervisedConfig(seed=seed)
+        supervised = SupervisedConfig(seed=seed, circular=w.whole_turns if cfg.turn_loss == "circular" else ())
 
         def bc() -> tuple[MCOTSK, dict]:
             clone, history = train_supervised(pairs["state"], pairs["action"], w.actor, supervised)

@@ -25,6 +25,10 @@ PAPER_WORLD = "paper_calibrated"
 #: "no early exit, no shaping" (ours) also drops Eq. 14's shaping term (``SearchConfig.reward = "no shaping"``): -1 a
 #: step until the source (+20) or the step limit, so the return counts only how soon a source is found.
 REWARDS = ("paper", "no early exit", "no early exit, no shaping")
+#: The clone's error on a turn output that spans a whole circle (the v1 worlds' ``direct`` turn in [-pi, pi]):
+#: "mse", Eq. 6's plain error, or "circular" (ours, ``SupervisedConfig.circular``): the error wrapped, so that the
+#: teacher's turns of +pi and -pi, one move, count as one.
+TURN_LOSSES = ("mse", "circular")
 #: DDPG with a horizon that fits a task of 80-150 steps (the ``ddpg.*`` section's defaults in this study).
 HORIZON_DDPG = DDPGConfig(gamma=0.99, buffer_size=200_000, batch_size=128)
 
@@ -37,7 +41,8 @@ class LearningConfig:
     every episode), the anchored DDPG arm's ``DDPGConfig.anchor`` (``ddpg_anchor``), the curve's points, the
     calibration trials (the teacher's tuning, DAgger's stop and the curves), the CEM's (as the memory study's) and
     the test trials; ``benchmark``: the ``odor-marl benchmark`` folder the report compares with; ``reward``: the
-    learners' (``REWARDS``)."""
+    learners' (``REWARDS``); ``turn_loss``: the clones' fit of a whole-circle turn
+    (``TURN_LOSSES``; only the v1 worlds have one)."""
 
     tasks: tuple[str, ...] = SUITE + (PAPER_WORLD,)
     seeds: int = 5
@@ -60,6 +65,7 @@ class LearningConfig:
     test_trials: int = 500
     benchmark: str = "results/benchmark"
     reward: str = "paper"
+    turn_loss: str = "circular"
     backend: str = "sequential"
     address: str | None = None
 
@@ -77,6 +83,7 @@ class LearningConfig:
         check_number("ddpg_anchor", self.ddpg_anchor, 0.0, 1e6, low_open=True)
         check_choice("backend", self.backend, BACKENDS)
         check_choice("reward", self.reward, REWARDS)
+        check_choice("turn_loss", self.turn_loss, TURN_LOSSES)
 
     def memory(self) -> MemoryConfig:
         """The memory study's settings this study shares (teacher tuning, the CEM, the paper-budget DDPG arm)."""
@@ -90,8 +97,8 @@ class LearningConfig:
 @dataclass(frozen=True)
 class World:
     """One world of the study: its training and test envs, its teacher in each, the actor's shape, its teacher
-    data's trials, what describes the teacher, and the from-scratch arm's start (a seed -> the authors' grid
-    initialisation)."""
+    data's trials, what describes the teacher, the from-scratch arm's start (a seed -> the authors' grid
+    initialisation) and the actor's outputs that turn through a whole circle (``SupervisedConfig.circular``)."""
 
     train: SearchConfig
     test: SearchConfig
@@ -101,6 +108,7 @@ class World:
     teacher_trials: int
     about: dict
     grid_actor: Callable[[int], MCOTSK]
+    whole_turns: tuple[int, ...] = ()
 
 
-__all__ = ["ARMS", "HORIZON_DDPG", "PAPER_WORLD", "REWARDS", "LearningConfig", "World"]
+__all__ = ["ARMS", "HORIZON_DDPG", "PAPER_WORLD", "REWARDS", "TURN_LOSSES", "LearningConfig", "World"]
