@@ -66,6 +66,8 @@ class SupervisedConfig:
 
     def __post_init__(self) -> None:
         coerce_numbers(self)
+        if not isinstance(self.circular, list | tuple):
+            raise ValueError(f"circular must be a list of output indices, got {self.circular!r}")
         object.__setattr__(self, "circular", tuple(self.circular))
         for k, index in enumerate(self.circular):
             check_int(f"circular[{k}]", index, 0, 10**6)

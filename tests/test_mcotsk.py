@@ -258,6 +258,9 @@ def test_circular_error_wraps_a_whole_turn():
                          config=SupervisedConfig(circular=(2,)))  # fmt: skip
     with pytest.raises(ValueError, match=r"circular\[0\]"):
         SupervisedConfig(circular=(-1,))
+    with pytest.raises(ValueError, match="circular must be a list"):
+        SupervisedConfig(circular=0)
+    assert SupervisedConfig(circular=[0]).circular == (0,)
 
 
 def test_a_teacher_turning_either_way_round_is_fitted_as_a_u_turn():
